@@ -1,0 +1,24 @@
+"""yanksim core: a 10 kHz bilateral (master-slave) teleoperation simulator.
+
+Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an experiment:
+
+>>> import core
+>>> r = core.simulate("wall", force_control="P", duration=2.0)
+>>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
+"""
+
+from . import controller, environments, filters, layout, metrics, observers, operators, plant
+from .params import (
+    ControllerParams, EnvironmentParams, FilterParams, ObserverParams, OperatorParams,
+    PlantParams, SimParams,
+)
+from .scenarios import SCENARIOS, Scenario, get_scenario
+from .simulation import Result, Simulation, simulate
+from .sweep import sweep
+
+__all__ = [
+    "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
+    "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
+    "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",
+    "layout", "metrics", "observers", "operators", "plant",
+]

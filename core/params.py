@@ -1,0 +1,372 @@
+"""Typed simulation parameters: one source of truth for the CLI, the GUI and the API.
+
+Every field is SI unless its name says otherwise. Defaults are the paper's Table I
+(controller and filter) and plausible values for the rest of the rig (Faulhaber
+LM2070 linear motors, 500 nm encoders, 10 kHz loop), each documented where it is set.
+
+Parameters are validated on construction: a bad value raises ``ValueError`` naming
+the field, the value and the rule.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields, replace
+
+FORCE_CONTROL_MODES = ("P", "PD")
+YANK_SOURCES = ("abg", "euler_lp")
+
+
+def _num(obj, name: str) -> float:
+    v = getattr(obj, name)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ValueError(f"{name}={v!r}: must be a real number")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"{name}={v!r}: must be finite")
+    object.__setattr__(obj, name, v)
+    return v
+
+
+def _positive(obj, *names: str) -> None:
+    for n in names:
+        if _num(obj, n) <= 0.0:
+            raise ValueError(f"{n}={getattr(obj, n)!r}: must be > 0")
+
+
+def _nonneg(obj, *names: str) -> None:
+    for n in names:
+        if _num(obj, n) < 0.0:
+            raise ValueError(f"{n}={getattr(obj, n)!r}: must be >= 0")
+
+
+def _below_nyquist(obj, name: str, period_s: float) -> None:
+    nyquist = math.pi / period_s
+    v = getattr(obj, name)
+    if v >= nyquist:
+        raise ValueError(
+            f"{name}={v!r}: must be below the Nyquist rate pi/T = {nyquist:.0f} rad/s"
+        )
+
+
+CONTROL_PERIOD_S = 1e-4  # T = 100 us: the paper's 10 kHz dSPACE loop
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """One linear motor (eqs. 1-6): true values and the nominal ones the observers use.
+
+    mass_kg, force_constant_NpA: true m and k_t (eqs. 3-4); ``*_n`` are the nominal
+    m_n, k_n of eq. (5). Their differences are the parameter errors delta-m, delta-k.
+    viscous_Nspm / coulomb_N: true friction; ``*_n`` the identified values the RFOB
+    subtracts (eq. 9). gravity_mps2: component of g along +x (0: horizontal rail).
+    force_limit_N: actuator saturation of k_n * i_ref. encoder_m: encoder resolution.
+    velocity_cutoff_radps: pseudo-derivative cut-off g_v of v = g_v s/(s+g_v) x.
+    x_min_m, x_max_m: end stops (stiff spring-dampers) at the ends of travel.
+    """
+
+    mass_kg: float = 0.3
+    mass_n_kg: float = 0.3
+    force_constant_NpA: float = 10.0
+    force_constant_n_NpA: float = 10.0
+    viscous_Nspm: float = 1.0
+    viscous_n_Nspm: float = 1.0
+    coulomb_N: float = 0.0
+    coulomb_n_N: float = 0.0
+    gravity_mps2: float = 0.0
+    force_limit_N: float = 10.0
+    encoder_m: float = 500e-9
+    velocity_cutoff_radps: float = 2000.0
+    x_min_m: float = -0.05
+    x_max_m: float = 0.15
+    stop_stiffness_Npm: float = 1e5
+    stop_damping_Nspm: float = 50.0
+
+    def __post_init__(self):
+        _positive(self, "mass_kg", "mass_n_kg", "force_constant_NpA",
+                  "force_constant_n_NpA", "force_limit_N", "encoder_m",
+                  "velocity_cutoff_radps", "stop_stiffness_Npm")
+        _nonneg(self, "viscous_Nspm", "viscous_n_Nspm", "coulomb_N", "coulomb_n_N",
+                "stop_damping_Nspm")
+        _num(self, "gravity_mps2")
+        _num(self, "x_min_m")
+        _num(self, "x_max_m")
+        _below_nyquist(self, "velocity_cutoff_radps", CONTROL_PERIOD_S)
+        if self.x_min_m >= self.x_max_m:
+            raise ValueError(f"x_min_m={self.x_min_m!r}: must be < x_max_m={self.x_max_m!r}")
+
+
+@dataclass(frozen=True)
+class ObserverParams:
+    """Cut-offs of the disturbance observer (eqs. 5-8) and reaction force observer (eq. 9).
+
+    1000 rad/s (159 Hz) is a usual DOB bandwidth at 10 kHz; the paper does not give it.
+    """
+
+    g_dis_radps: float = 1000.0
+    g_reac_radps: float = 1000.0
+
+    def __post_init__(self):
+        _positive(self, "g_dis_radps", "g_reac_radps")
+        _below_nyquist(self, "g_dis_radps", CONTROL_PERIOD_S)
+        _below_nyquist(self, "g_reac_radps", CONTROL_PERIOD_S)
+
+
+@dataclass(frozen=True)
+class FilterParams:
+    """Yank filter: alpha-beta-gamma (eqs. 34-39, Table I) or the paper's baseline.
+
+    yank_source: "abg" (the paper's proposal) or "euler_lp" (backward Euler followed by
+    a 3rd-order low-pass of cut-off lp_cutoff_radps, the baseline of Fig. 2).
+    lp_cutoff_radps: the paper's "159 rad/s (~1000 Hz)" cannot be both; we read it as
+    1000 rad/s = 159 Hz (the 2*pi slip that links the two numbers), settable.
+    """
+
+    alpha: float = 0.5
+    beta: float = 0.0005
+    gamma: float = 0.000002
+    lp_cutoff_radps: float = 1000.0
+    yank_source: str = "abg"
+
+    def __post_init__(self):
+        from .filters import check_alpha_beta_gamma
+
+        for n in ("alpha", "beta", "gamma"):
+            _num(self, n)
+        check_alpha_beta_gamma(self.alpha, self.beta, self.gamma)
+        _positive(self, "lp_cutoff_radps")
+        _below_nyquist(self, "lp_cutoff_radps", CONTROL_PERIOD_S)
+        if self.yank_source not in YANK_SOURCES:
+            raise ValueError(f"yank_source={self.yank_source!r}: must be one of {YANK_SOURCES}")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Bilateral controller, eqs. (31)-(33), Table I gains.
+
+    y1 [1/s^2], w1 [1/s]: position PD (eq. 27); y2 [1/s^2], w2 [1/s]: force PD (eq. 28).
+    force_control: "PD" uses w2; "P" is the same controller with w2 = 0.
+    k_es_n_Npm, k_em_n_Npm: design stiffnesses of the slave and master environments.
+    They give eta = k_es/k_em (Table I: 0.5), sigma1 = eta/(eta+1), sigma2 = 1/(eta+1)
+    and sigma3 = 1/(k_es + k_em). With a steel wall's true 1e5 N/m, sigma3 would make the
+    force channel ~1000x weaker than the position channel and the slave would barely
+    move; 100 N/m and 200 N/m (sigma3 = 1/300 m/N) make Table I's gains a working
+    system: the free master then feels a virtual mass 1/(sigma3*y2) = 4 kg.
+    """
+
+    y1: float = 3000.0
+    w1: float = 200.0
+    y2: float = 75.0
+    w2: float = 5.0
+    k_es_n_Npm: float = 100.0
+    k_em_n_Npm: float = 200.0
+    force_control: str = "PD"
+
+    def __post_init__(self):
+        _positive(self, "y1", "w1", "y2", "k_es_n_Npm", "k_em_n_Npm")
+        _nonneg(self, "w2")
+        if self.force_control not in FORCE_CONTROL_MODES:
+            raise ValueError(
+                f"force_control={self.force_control!r}: must be one of {FORCE_CONTROL_MODES}"
+            )
+
+    @property
+    def eta(self) -> float:
+        return self.k_es_n_Npm / self.k_em_n_Npm
+
+    @property
+    def sigmas(self) -> tuple[float, float, float]:
+        """(sigma1, sigma2, sigma3) of eqs. (32)-(33)."""
+        eta = self.eta
+        return eta / (eta + 1.0), 1.0 / (eta + 1.0), 1.0 / (self.k_es_n_Npm + self.k_em_n_Npm)
+
+    def with_eta(self, eta: float) -> ControllerParams:
+        """Same sigma3 (k_es + k_em kept), the split between the sides set by eta."""
+        if isinstance(eta, bool) or not isinstance(eta, (int, float)) or not math.isfinite(eta) or eta <= 0:
+            raise ValueError(f"eta={eta!r}: must be a finite number > 0")
+        total = self.k_es_n_Npm + self.k_em_n_Npm
+        return replace(self, k_es_n_Npm=total * eta / (1.0 + eta), k_em_n_Npm=total / (1.0 + eta))
+
+
+@dataclass(frozen=True)
+class OperatorParams:
+    """What acts on the master.
+
+    constant_force_N: experiment 1's operator robot, pushing in +x.
+    hand_*: a hand impedance pulling the master toward a target:
+    f = clip(K (x_target - x_m) - D v_m, +-hand_force_limit_N), where x_target is the
+    commanded target smoothed by a first-order lag of hand_target_tau_s (a mouse sends
+    it at ~20 Hz). 200 N/m is the design master-side stiffness k_em.
+    hammer_*: experiment 2's scripted hammering hand: the hand target swings between
+    hammer_back_m and hammer_strike_m with period hammer_period_s (raised cosine) for
+    hammer_duration_s, then holds at hammer_push_m (keeps pushing the nail).
+    """
+
+    constant_force_N: float = 5.8
+    hand_stiffness_Npm: float = 200.0
+    hand_damping_Nspm: float = 20.0
+    hand_force_limit_N: float = 20.0
+    hand_target_tau_s: float = 0.03
+    hammer_stiffness_Npm: float = 600.0
+    hammer_period_s: float = 0.8
+    hammer_back_m: float = 0.0
+    hammer_strike_m: float = 0.08
+    hammer_duration_s: float = 5.0
+    hammer_push_m: float = 0.07
+
+    def __post_init__(self):
+        _num(self, "constant_force_N")
+        _positive(self, "hand_stiffness_Npm", "hand_force_limit_N", "hand_target_tau_s",
+                  "hammer_stiffness_Npm", "hammer_period_s")
+        _nonneg(self, "hand_damping_Nspm", "hammer_duration_s")
+        for n in ("hammer_back_m", "hammer_strike_m", "hammer_push_m"):
+            _num(self, n)
+
+
+@dataclass(frozen=True)
+class EnvironmentParams:
+    """What the slave meets.
+
+    wall_*: experiment 1's steel block, a unilateral spring-damper at wall_m.
+    spring_*: a pure spring (eq. 11) from spring_m on, the environment the derivation
+    assumes; bilateral (it also pulls back), so eq. (12) holds exactly.
+    nail_*: experiment 2's nail in wood at nail_m: the hammer face meets the nail head
+    through a contact spring-damper; the nail advances into the wood only while the
+    contact force exceeds R0 + R1 * depth, never springs back, and once driven home
+    (nail_length_m) the head meets the wood as a hard wall of wood_stiffness_Npm.
+    """
+
+    wall_m: float = 0.03
+    wall_stiffness_Npm: float = 1e5
+    wall_damping_Nspm: float = 20.0
+    spring_m: float = 0.03
+    spring_stiffness_Npm: float = 1000.0
+    nail_m: float = 0.05
+    nail_stiffness_Npm: float = 2e5
+    nail_damping_Nspm: float = 20.0
+    nail_r0_N: float = 20.0
+    nail_r1_Npm: float = 2000.0
+    nail_length_m: float = 0.008
+    wood_stiffness_Npm: float = 5e5
+
+    def __post_init__(self):
+        for n in ("wall_m", "spring_m", "nail_m"):
+            _num(self, n)
+        _positive(self, "wall_stiffness_Npm", "spring_stiffness_Npm", "nail_stiffness_Npm",
+                  "nail_length_m", "wood_stiffness_Npm")
+        _nonneg(self, "wall_damping_Nspm", "nail_damping_Nspm", "nail_r0_N", "nail_r1_Npm")
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """Everything a simulation needs. ``SimParams()`` is the paper's set-up.
+
+    T_s: control period (the paper's 10 kHz). substeps: physics sub-steps per control
+    period (the motor force is held over them, as a DAC holds it).
+    """
+
+    T_s: float = CONTROL_PERIOD_S
+    substeps: int = 10
+    master: PlantParams = field(default_factory=PlantParams)
+    slave: PlantParams = field(default_factory=PlantParams)
+    observers: ObserverParams = field(default_factory=ObserverParams)
+    filter: FilterParams = field(default_factory=FilterParams)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    operator: OperatorParams = field(default_factory=OperatorParams)
+    environment: EnvironmentParams = field(default_factory=EnvironmentParams)
+
+    def __post_init__(self):
+        if _num(self, "T_s") != CONTROL_PERIOD_S:
+            # Cut-off checks and the paper's gains assume 10 kHz.
+            if not (1e-6 <= self.T_s <= 1e-2):
+                raise ValueError(f"T_s={self.T_s!r}: must be within [1e-6, 1e-2] s")
+        s = self.substeps
+        if isinstance(s, bool) or not isinstance(s, int) or not (1 <= s <= 1000):
+            raise ValueError(f"substeps={s!r}: must be an integer in [1, 1000]")
+        for name, cls in (("master", PlantParams), ("slave", PlantParams),
+                          ("observers", ObserverParams), ("filter", FilterParams),
+                          ("controller", ControllerParams), ("operator", OperatorParams),
+                          ("environment", EnvironmentParams)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name}={getattr(self, name)!r}: must be a {cls.__name__}")
+
+    # -- flat names -------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        """Nested plain dict (JSON-ready)."""
+        d = dataclasses.asdict(self)
+        d["controller"]["eta"] = self.controller.eta
+        return d
+
+    def flat(self) -> dict[str, object]:
+        """Every parameter by dotted name, e.g. ``controller.y1``, ``master.mass_kg``."""
+        out: dict[str, object] = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if dataclasses.is_dataclass(v):
+                for g in fields(v):
+                    out[f"{f.name}.{g.name}"] = getattr(v, g.name)
+            else:
+                out[f.name] = v
+        return out
+
+    def replace(self, **changes) -> SimParams:
+        """A copy with changes by name: dotted (``slave.mass_kg``) or a short name that is
+        unique across the groups (``y1``, ``alpha``, ``wall_stiffness_Npm``), plus ``eta``
+        (sets the split of k_es + k_em, see ControllerParams.with_eta). Unknown names or
+        bad values raise ValueError and change nothing."""
+        groups: dict[str, dict] = {}
+        top: dict = {}
+        eta = None
+        for key, value in changes.items():
+            if key == "eta" or key == "controller.eta":
+                eta = value
+                continue
+            path = resolve_name(key)
+            if "." in path:
+                g, n = path.split(".")
+                groups.setdefault(g, {})[n] = value
+            else:
+                top[path] = value
+        for g, kw in groups.items():
+            top[g] = replace(getattr(self, g), **kw)
+        new = replace(self, **top)
+        if eta is not None:
+            new = dataclasses.replace(new, controller=new.controller.with_eta(eta))
+        return new
+
+
+def _name_table() -> dict[str, str]:
+    table: dict[str, str] = {}
+    dup: set[str] = set()
+    for f in fields(SimParams):
+        if f.name in ("master", "slave", "observers", "filter", "controller", "operator",
+                      "environment"):
+            for g in fields(f.default_factory):
+                full = f"{f.name}.{g.name}"
+                table[full] = full
+                if g.name in table and table[g.name] != full:
+                    dup.add(g.name)
+                table.setdefault(g.name, full)
+        else:
+            table[f.name] = f.name
+    for d in dup:
+        del table[d]  # master/slave fields must be dotted
+    return table
+
+
+_NAMES = _name_table()
+
+
+def resolve_name(name: str) -> str:
+    """Dotted path of a parameter name; ValueError for unknown or ambiguous names."""
+    if name in _NAMES:
+        return _NAMES[name]
+    if name.split(".")[-1] in {f.name for f in fields(PlantParams)}:
+        raise ValueError(f"{name!r}: ambiguous, say master.{name} or slave.{name}")
+    raise ValueError(f"{name!r}: unknown parameter (see SimParams().flat() for the names)")
+
+
+def parameter_names() -> list[str]:
+    """All names replace() accepts."""
+    return sorted(set(_NAMES) | {"eta"})

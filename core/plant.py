@@ -1,0 +1,64 @@
+"""The 1-DOF linear motor, eqs. (1)-(6), and its sensors.
+
+    m x'' = k_t i - f_l,    f_l = b x' + Fc sgn(x') - m g_x + f_e + f_stop       (1)-(6)
+
+Integration: semi-implicit (symplectic) Euler over ``substeps`` sub-steps per
+control period with the motor force held, as a DAC holds it. It is explicit, so a
+unilateral contact switches exactly at a sub-step, and symplectic, so a stiff
+undamped contact neither gains nor loses energy numerically (explicit Euler would
+pump energy in, which is the very oscillation under study). At 10 us sub-steps a
+1e6 N/m contact on 0.3 kg (1826 rad/s) has omega*dt = 0.018, well inside the
+method's stability limit of 2.
+
+Coulomb friction is regularised as Fc tanh(v / 1 mm/s) so the explicit step stays
+stable; the controller only sees the encoder (quantised) and a pseudo-derivative
+velocity v = g_v s/(s + g_v) x, at 10 kHz.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+COULOMB_V_EPS = 1e-3  # m/s: regularisation of sgn(v)
+
+
+@njit(cache=True, inline="always")
+def friction(v, b, fc):
+    """Viscous + regularised Coulomb friction force, against +x when v > 0."""
+    f = b * v
+    if fc > 0.0:
+        f += fc * math.tanh(v / COULOMB_V_EPS)
+    return f
+
+
+@njit(cache=True, inline="always")
+def end_stop_force(x, v, xmin, xmax, k, d):
+    """Load force of the end stops (unilateral spring-dampers), against +x."""
+    if x > xmax:
+        f = k * (x - xmax) + d * v
+        return f if f > 0.0 else 0.0
+    if x < xmin:
+        f = k * (x - xmin) + d * v
+        return f if f < 0.0 else 0.0
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def acceleration(x, v, u_true, f_e, m, b, fc, grav, xmin, xmax, kstop, dstop):
+    """x'' of eq. (1) with the load force of eq. (6)."""
+    f_l = friction(v, b, fc) - m * grav + f_e + end_stop_force(x, v, xmin, xmax, kstop, dstop)
+    return (u_true - f_l) / m
+
+
+@njit(cache=True, inline="always")
+def encoder(x, resolution):
+    """Incremental encoder reading: whole counts below x."""
+    return math.floor(x / resolution) * resolution
+
+
+@njit(cache=True, inline="always")
+def pseudo_derivative(v_prev, x_now, x_prev, inv_T, a):
+    """Velocity by backward difference through a first-order lag of pole a = exp(-g_v T)."""
+    return a * v_prev + (1.0 - a) * (x_now - x_prev) * inv_T

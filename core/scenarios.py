@@ -1,0 +1,66 @@
+"""Named set-ups: which environment the slave meets, who acts on the master, where both
+start, and (for headless runs) a script of operator-target steps.
+
+=========  ===========  ============  =================================================
+name       environment  operator      what it is
+=========  ===========  ============  =================================================
+free       free         hand          free motion (eq. 27's regime)
+wall       wall         constant      experiment 1: 5.8 N operator robot, steel at 0.03 m
+spring     spring       hand          pure spring (eq. 11); the hand presses it at 0.1 s
+nail       nail         hammer        experiment 2: hammering hand, nail at 0.05 m
+drag       free         hand          a quick mouse drag: target +20 mm at 0.1 s
+=========  ===========  ============  =================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .layout import ENVIRONMENTS, OPERATORS
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """environment, operator: names from core.layout.ENVIRONMENTS / OPERATORS.
+    x_m0, x_s0: initial positions [m]. events: (time [s], hand target [m]) steps that
+    :func:`core.simulate` applies between kernel calls (the live app's mouse does the
+    same through Simulation.set_operator_target)."""
+
+    name: str
+    environment: str
+    operator: str
+    x_m0: float = 0.0
+    x_s0: float = 0.0
+    events: tuple[tuple[float, float], ...] = ()
+    description: str = ""
+
+    def __post_init__(self):
+        if self.environment not in ENVIRONMENTS:
+            raise ValueError(f"environment={self.environment!r}: must be one of {list(ENVIRONMENTS)}")
+        if self.operator not in OPERATORS:
+            raise ValueError(f"operator={self.operator!r}: must be one of {list(OPERATORS)}")
+
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario("free", "free", "hand", description="free motion, the hand holds the master"),
+        Scenario("wall", "wall", "constant",
+                 description="experiment 1: constant 5.8 N push, steel wall at 0.03 m"),
+        Scenario("spring", "spring", "hand", events=((0.1, 0.05),),
+                 description="pure spring at 0.03 m (eq. 11); the hand pushes to 0.05 m at 0.1 s"),
+        Scenario("nail", "nail", "hammer",
+                 description="experiment 2: scripted hammering hand, nail in wood at 0.05 m"),
+        Scenario("drag", "free", "hand", events=((0.1, 0.02),),
+                 description="quick mouse drag: hand target +20 mm at 0.1 s"),
+    )
+}
+
+
+def get_scenario(name: str | Scenario) -> Scenario:
+    if isinstance(name, Scenario):
+        return name
+    try:
+        return SCENARIOS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"scenario={name!r}: must be one of {list(SCENARIOS)}") from None
