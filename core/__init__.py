@@ -9,8 +9,13 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 
 from . import controller, environments, filters, layout, metrics, observers, operators, plant
 from .params import (
-    ControllerParams, EnvironmentParams, FilterParams, ObserverParams, OperatorParams,
-    PlantParams, SimParams,
+    ControllerParams,
+    EnvironmentParams,
+    FilterParams,
+    ObserverParams,
+    OperatorParams,
+    PlantParams,
+    SimParams,
 )
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate

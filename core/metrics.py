@@ -95,7 +95,7 @@ def phase_errors(r, impact_window: float = 0.05) -> dict:
         "force": (r.f_m, r.f_m + r.f_s),
         "yank": (r.yank_m, r.yank_m + r.yank_s),
     }
-    masks = dict(zip(("free", "impact", "contact"), phase_masks(r.t, r.f_env, impact_window)))
+    masks = dict(zip(("free", "impact", "contact"), phase_masks(r.t, r.f_env, impact_window), strict=False))
     out: dict = {}
     for phase, m in masks.items():
         out[phase] = {}

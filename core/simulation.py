@@ -12,12 +12,27 @@ import numpy as np
 
 from .kernel import advance
 from .layout import (
-    CHANNELS, FAULTS, N_CHANNELS, N_STATE, OPERATORS, S_DEPTH, S_FAULT, S_FAULT_STEP,
-    S_HAM_T0, S_STEP, S_TARGET, S_TARGET_CMD, SM, SS, X_ENC, X_X, pack,
+    CHANNELS,
+    FAULTS,
+    N_CHANNELS,
+    N_STATE,
+    OPERATORS,
+    S_DEPTH,
+    S_FAULT,
+    S_FAULT_STEP,
+    S_HAM_T0,
+    S_STEP,
+    S_TARGET,
+    S_TARGET_CMD,
+    SM,
+    SS,
+    X_ENC,
+    X_X,
+    pack,
 )
 from .params import FORCE_CONTROL_MODES, SimParams
-from .scenarios import Scenario, get_scenario
 from .plant import encoder
+from .scenarios import Scenario, get_scenario
 
 
 @dataclass
@@ -122,7 +137,7 @@ class Simulation:
     @property
     def state(self) -> dict[str, float]:
         """The latest sample, by channel name."""
-        return {c: float(v) for c, v in zip(CHANNELS, self._last)}
+        return {c: float(v) for c, v in zip(CHANNELS, self._last, strict=False)}
 
     # -- commands ---------------------------------------------------------------------
     def reset(self, x_m0: float | None = None, x_s0: float | None = None) -> None:
@@ -179,7 +194,8 @@ class Simulation:
         x = float(x_m)
         lo, hi = self._params.master.x_min_m, self._params.master.x_max_m
         if not (math.isfinite(x) and lo <= x <= hi):
-            raise ValueError(f"target_m={x_m!r}: must be finite and within the master's travel [{lo}, {hi}] m")
+            raise ValueError(
+                f"target_m={x_m!r}: must be finite and within the master's travel [{lo}, {hi}] m")
         self.S[S_TARGET_CMD] = x
 
     def set_operator(self, kind: str) -> None:

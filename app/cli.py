@@ -1,0 +1,111 @@
+"""The ``yanksim`` command line: headless runs, benchmarks (and, with the app, serve)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+
+def _parse_value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``NAME=VALUE`` pairs to a dict; ValueError names a malformed item."""
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set {item!r}: must be NAME=VALUE")
+        out[name.strip()] = _parse_value(value.strip())
+    return out
+
+
+def summary(r) -> dict:
+    """Short figures of a run: peaks, settling, final state, nail depth."""
+    from core import metrics
+
+    s = {"scenario": r.scenario, "force_control": r.force_control, "duration_s": len(r.t) * 1e-4,
+         "peak_f_env_N": float(r.f_env.max()), "peak_f_s_N": float(r.f_s.max()),
+         "peak_abs_f_m_N": float(abs(r.f_m).max()), "final_x_m_mm": float(r.x_m[-1] * 1e3),
+         "final_x_s_mm": float(r.x_s[-1] * 1e3), "nail_depth_mm": float(r.nail_depth[-1] * 1e3),
+         "fault": r.fault}
+    onsets = metrics.contact_onsets(r.f_env, r.t)
+    if len(onsets):
+        s["first_contact_s"] = float(onsets[0])
+        s["contacts"] = len(onsets)
+        s["force_settling_s"] = metrics.settling_time(r.t, r.f_s, band=0.05, t0=onsets[0])
+    return s
+
+
+def cmd_run(a) -> int:
+    import core
+
+    overrides = parse_sets(a.set)
+    r = core.simulate(a.scenario, a.force_control, a.duration, **overrides)
+    s = summary(r)
+    if a.out:
+        if a.out.endswith(".csv"):
+            r.to_csv(a.out)
+        elif a.out.endswith(".npz"):
+            r.to_npz(a.out)
+        else:
+            raise ValueError(f"--out {a.out!r}: must end in .csv or .npz")
+        s["out"] = a.out
+    for k, v in s.items():
+        if isinstance(v, float):
+            v = "nan" if math.isnan(v) else f"{v:.4g}"
+        print(f"{k:>18}: {v}")
+    return 1 if r.fault else 0
+
+
+def cmd_bench(a) -> int:
+    from . import bench
+
+    bench.run(as_json=a.json, quick=a.quick)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    import core
+
+    p = argparse.ArgumentParser(prog="yanksim", description=__doc__)
+    sub = p.add_subparsers(dest="cmd")
+    r = sub.add_parser("run", help="one headless simulation; prints a summary")
+    r.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS))
+    r.add_argument("--force-control", default="PD", choices=["P", "PD"])
+    r.add_argument("--duration", type=float, default=2.0, help="seconds of simulated time")
+    r.add_argument("--set", action="append", metavar="NAME=VALUE",
+                   help="parameter override, e.g. --set w2=10 --set slave.mass_kg=0.5 "
+                        "--set x_m0=0.01 (names: SimParams().flat())")
+    r.add_argument("--out", help="write the samples to FILE.csv or FILE.npz")
+    r.set_defaults(fn=cmd_run)
+    b = sub.add_parser("bench", help="speed of the kernel (steps/s, JIT, sweep scaling)")
+    b.add_argument("--json", action="store_true", help="print the figures as JSON")
+    b.add_argument("--quick", action="store_true", help="shorter runs")
+    b.set_defaults(fn=cmd_bench)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = build_parser()
+    a = p.parse_args(argv)
+    if not getattr(a, "fn", None):
+        p.print_help()
+        return 0
+    try:
+        return a.fn(a)
+    except ValueError as e:
+        print(f"yanksim: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
+

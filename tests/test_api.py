@@ -1,0 +1,88 @@
+"""The Python API contract: Simulation, simulate, Result, sweep."""
+
+import numpy as np
+import pytest
+
+import core
+from core.layout import CHANNELS
+
+
+def test_simulate_returns_every_channel_as_arrays():
+    r = core.simulate("wall", "PD", duration=0.2)
+    for c in ("t", "x_m", "x_s", "v_m", "v_s", "f_m", "f_s", "yank_m", "yank_s", "f_op",
+              "f_env", "nail_depth"):
+        a = getattr(r, c)
+        assert isinstance(a, np.ndarray) and a.shape == (2000,)
+    assert r.t[1] - r.t[0] == pytest.approx(1e-4)
+    assert r.f_op[5] == pytest.approx(5.8)  # experiment 1's operator robot
+
+
+def test_overrides_reach_the_kernel():
+    a = core.simulate("wall", "P", duration=0.3)
+    b = core.simulate("wall", "P", duration=0.3, y2=150.0)
+    # the free master feels a virtual mass 1/(sigma3 y2) = 4 kg: y2 + 75 adds 1.45 m/s^2
+    # (the DOB's 1 ms lag gives both the same small head start)
+    t = 0.1
+    extra = 0.5 * (1 / 300) * 75.0 * 5.8 * t**2
+    assert b.x_m[1000] - a.x_m[1000] == pytest.approx(extra, rel=0.03)
+    c = core.simulate("wall", "P", duration=0.1, x_m0=0.01, x_s0=0.005)
+    assert c.x_m[0] == pytest.approx(0.01, abs=1e-6) and c.x_s[0] == pytest.approx(0.005, abs=1e-6)
+
+
+def test_csv_and_npz(tmp_path):
+    r = core.simulate("nail", "P", duration=0.05)
+    r.to_csv(tmp_path / "r.csv")
+    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=2)
+    assert data.shape == (500, len(CHANNELS))
+    assert np.allclose(data[:, CHANNELS.index("x_m")], r.x_m, atol=1e-9)
+    r.to_npz(tmp_path / "r.npz")
+    z = np.load(tmp_path / "r.npz")
+    assert np.array_equal(z["f_s"], r.f_s) and "nail" in str(z["meta"])
+
+
+def test_simulation_step_state_and_commands():
+    sim = core.Simulation(core.SimParams(), "free")
+    s = sim.step(100)
+    assert len(s) == 100 and sim.state["t"] == pytest.approx(99e-4)
+    sim.set_operator_target(0.02)
+    sim.step(15_000)
+    assert sim.state["x_m"] == pytest.approx(0.02, abs=1e-3)
+    sim.set_params(y1=2000.0)
+    assert sim.params.controller.y1 == 2000.0
+    with pytest.raises(ValueError, match="target_m"):
+        sim.set_operator_target(float("nan"))
+    with pytest.raises(ValueError, match="mode"):
+        sim.set_force_control("PID")
+    before = sim.snapshot()
+    with pytest.raises(ValueError):
+        sim.set_params(alpha=5.0)
+    assert np.array_equal(before, sim.S) and sim.params.filter.alpha == 0.5
+    sim.set_scenario("wall")
+    assert sim.t == 0.0 and sim.operator == "constant"
+
+
+def test_stepping_in_chunks_equals_one_run():
+    one = core.simulate("nail", "PD", duration=1.0)
+    sim = core.Simulation(core.SimParams(), "nail")
+    parts = [sim.step(n) for n in (1, 999, 3000, 6000)]
+    joined = np.hstack([p.array() for p in parts])
+    assert np.array_equal(joined, one.array())
+
+
+def test_sweep_equals_simulate_and_runs_the_grid():
+    s = core.sweep("wall", {"w2": [0.0, 5.0], "wall_stiffness_Npm": [1e4, 1e5]}, duration=0.5,
+                   channels=("f_s", "x_s"))
+    assert s.data.shape == (4, 2, 5000) and len(s.runs) == 4
+    assert s.runs[3] == {"w2": 5.0, "wall_stiffness_Npm": 1e5}
+    ref = core.simulate("wall", "PD", duration=0.5, w2=5.0, wall_stiffness_Npm=1e5)
+    assert np.array_equal(s.channel("f_s")[3], ref.f_s)
+    d = core.sweep("wall", {"w2": [5.0]}, duration=0.5, channels=("x_s",), decimate=10)
+    assert np.array_equal(d.data[0, 0], ref.x_s[::10])
+
+
+def test_a_fault_stops_the_run_and_is_reported():
+    # One physics step per period cannot resolve a 1e9 N/m wall: the integrator blows up
+    # and the guard stops the run at that step.
+    r = core.simulate("wall", "P", duration=2.0, substeps=1, wall_stiffness_Npm=1e9)
+    assert r.fault != "" and len(r) < 20_000
+    assert np.all(np.isfinite(r.array()[:, :-1]))
