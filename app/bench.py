@@ -97,7 +97,7 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     jit_wall = kernel_rate("wall", "PD", steps)
     report["jit_over_python"] = jit_wall / report["python_steps_per_s"]
     report["real_time_factor_single_thread"] = jit_wall * core.SimParams().T_s
-    report["sweep"] = sweep_scaling(8 if quick else 16, 0.5 if quick else 2.0)
+    report["sweep"] = sweep_scaling(8 if quick else 32, 0.5 if quick else 4.0)
     if as_json:
         print(json.dumps(report, indent=2))
     else:

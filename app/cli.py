@@ -72,6 +72,12 @@ def cmd_bench(a) -> int:
     return 0
 
 
+def cmd_reproduce(a) -> int:
+    from . import reproduce
+
+    return reproduce.run(out=a.out, quick=a.quick)
+
+
 def build_parser() -> argparse.ArgumentParser:
     import core
 
@@ -90,6 +96,10 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print the figures as JSON")
     b.add_argument("--quick", action="store_true", help="shorter runs")
     b.set_defaults(fn=cmd_bench)
+    rp = sub.add_parser("reproduce", help="regenerate the paper's figures and tables beside ours")
+    rp.add_argument("--out", default="reproduction", help="directory for PNGs, results.json, results.md")
+    rp.add_argument("--quick", action="store_true", help="short version (what the tests run)")
+    rp.set_defaults(fn=cmd_reproduce)
     return p
 
 

@@ -84,10 +84,11 @@ def euler_lp_step(prev, y1, y2, y3, meas, inv_T, a):
 
     Returns (meas, y1, y2, y3); y3 is the filtered derivative.
     """
+    g = 1e-30  # flushes subnormals left by a decaying lag (they cost ~100 cycles each)
     d = (meas - prev) * inv_T
-    y1 = a * y1 + (1.0 - a) * d
-    y2 = a * y2 + (1.0 - a) * y1
-    y3 = a * y3 + (1.0 - a) * y2
+    y1 = (a * y1 + (1.0 - a) * d + g) - g
+    y2 = (a * y2 + (1.0 - a) * y1 + g) - g
+    y3 = (a * y3 + (1.0 - a) * y2 + g) - g
     return meas, y1, y2, y3
 
 

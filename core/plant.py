@@ -22,6 +22,9 @@ import math
 from numba import njit
 
 COULOMB_V_EPS = 1e-3  # m/s: regularisation of sgn(v)
+# Adding and removing this flushes what a decaying lag leaves below 1e-46 to zero:
+# subnormal numbers cost ~100 cycles each and would slow a still plant down by 30 %.
+DENORMAL_GUARD = 1e-30
 
 
 @njit(cache=True, inline="always")
@@ -61,4 +64,4 @@ def encoder(x, resolution):
 @njit(cache=True, inline="always")
 def pseudo_derivative(v_prev, x_now, x_prev, inv_T, a):
     """Velocity by backward difference through a first-order lag of pole a = exp(-g_v T)."""
-    return a * v_prev + (1.0 - a) * (x_now - x_prev) * inv_T
+    return (a * v_prev + (1.0 - a) * (x_now - x_prev) * inv_T + DENORMAL_GUARD) - DENORMAL_GUARD

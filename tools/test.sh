@@ -12,5 +12,7 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
+# numba caches inlined helpers under the caller: after editing core/, stale caches lie
+rm -f core/__pycache__/*.nbi core/__pycache__/*.nbc
 .venv/bin/ruff check .
 .venv/bin/python -m pytest "$@"
