@@ -78,11 +78,33 @@ def cmd_reproduce(a) -> int:
     return reproduce.run(out=a.out, quick=a.quick)
 
 
+def cmd_serve(a) -> int:
+    from . import server
+
+    return server.serve(host=a.host, port=a.port, viser_port=a.viser_port, scenario=a.scenario,
+                        force_control=a.force_control, open_browser=a.open)
+
+
+def _serve_args(p) -> None:
+    import core
+
+    p.add_argument("--host", default="127.0.0.1", help="interface for both servers (default 127.0.0.1; "
+                   "anything else is reachable from other hosts and prints a warning)")
+    p.add_argument("--port", type=int, default=8000, help="FastAPI port (the page and the API)")
+    p.add_argument("--viser-port", type=int, default=8080, help="viser (3D scene) port")
+    p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS))
+    p.add_argument("--force-control", default="PD", choices=["P", "PD"])
+    p.add_argument("--open", action="store_true", help="open a browser")
+
+
 def build_parser() -> argparse.ArgumentParser:
     import core
 
     p = argparse.ArgumentParser(prog="yanksim", description=__doc__)
     sub = p.add_subparsers(dest="cmd")
+    sv = sub.add_parser("serve", help="the live web simulator (the default)")
+    _serve_args(sv)
+    sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="one headless simulation; prints a summary")
     r.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS))
     r.add_argument("--force-control", default="PD", choices=["P", "PD"])
@@ -105,10 +127,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     p = build_parser()
+    argv = sys.argv[1:] if argv is None else argv
+    if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
+        argv = ["serve", *argv]  # `yanksim` alone is `yanksim serve`
     a = p.parse_args(argv)
-    if not getattr(a, "fn", None):
-        p.print_help()
-        return 0
     try:
         return a.fn(a)
     except ValueError as e:

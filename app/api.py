@@ -1,0 +1,232 @@
+"""The HTTP API (FastAPI, pydantic models, OpenAPI at /docs) and the landing page.
+
+Every write goes through the runner's one command path, the same the GUI uses, so a
+change made here shows in the GUI at once and vice versa. Invalid input gets a 422
+whose detail names the field and the rule, and changes nothing.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from fastapi import FastAPI, HTTPException, Query
+from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
+from pydantic import BaseModel, ConfigDict, Field, create_model
+
+import core
+from core.layout import CHANNELS
+from core.params import parameter_names
+
+from .runner import SPEED_RANGE, Runner
+
+STATIC = Path(__file__).resolve().parent.parent / "static"
+MAX_RECORDING_S = 30.0
+
+
+class Health(BaseModel):
+    ok: bool
+    runner_alive: bool
+    viser_port: int | None
+    version: str
+
+
+class State(BaseModel):
+    t: float = Field(description="simulated time [s]")
+    x_m: float = Field(description="master position [m]")
+    x_s: float = Field(description="slave position [m]")
+    v_m: float = Field(description="master velocity [m/s]")
+    v_s: float = Field(description="slave velocity [m/s]")
+    f_m: float = Field(description="master reaction force, RFOB [N], + against +x")
+    f_s: float = Field(description="slave reaction force, RFOB [N]")
+    yank_m: float = Field(description="master yank [N/s]")
+    yank_s: float = Field(description="slave yank [N/s]")
+    f_op: float = Field(description="true operator force on the master [N], + in +x")
+    f_env: float = Field(description="true environment force on the slave [N]")
+    target: float = Field(description="operator hand target, smoothed [m]")
+    nail_depth: float = Field(description="nail depth [m]")
+    force_control: Literal["P", "PD"]
+    scenario: str
+    operator: str
+    paused: bool
+    speed: float
+    rt_factor: float = Field(description="simulated seconds per wall second, last 2 s")
+    drift_s: float = Field(description="simulated minus owed time [s]")
+    late_chunks: int
+    compare: bool
+    fault: str = Field(description="last divergence-guard report, empty if none")
+
+
+def _param_model() -> type[BaseModel]:
+    """A PATCH body with every parameter name optional (dotted or short), extra forbidden."""
+    flat = core.SimParams().flat()
+    fields = {}
+    for name in parameter_names():
+        default = 0.5 if name == "eta" else flat[core.params.resolve_name(name)]
+        if isinstance(default, str):
+            typ = str
+        elif isinstance(default, int) and not isinstance(default, bool):
+            typ = int
+        else:
+            typ = float
+        py = name.replace(".", "__")
+        fields[py] = (typ | None, Field(default=None, alias=name))
+    return create_model("ParamsPatch", __config__=ConfigDict(extra="forbid", populate_by_name=False),
+                        **fields)
+
+
+ParamsPatch = _param_model()
+
+
+class ForceControl(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    mode: Literal["P", "PD"]
+
+
+class ScenarioIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    name: Literal[tuple(core.SCENARIOS)]  # type: ignore[valid-type]
+
+
+class RunIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    paused: bool | None = None
+    speed: float | None = Field(default=None, ge=SPEED_RANGE[0], le=SPEED_RANGE[1],
+                                description="simulated seconds per wall second")
+
+
+class OperatorIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    target_m: float | None = Field(default=None, description="hand target [m] (what the mouse drives)")
+    kind: Literal["hand", "constant", "hammer"] | None = Field(
+        default=None, description="who drives the master: the hand, the 5.8 N operator robot, "
+                                  "or the scripted hammering hand")
+
+
+class CompareIn(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    on: bool
+
+
+class Ok(BaseModel):
+    ok: bool = True
+
+
+def _name_of(message: str) -> str:
+    m = re.match(r"'?([A-Za-z_][\w.]*)'?[=:]", message)
+    return m.group(1) if m else "body"
+
+
+def _unprocessable(e: ValueError, default_loc: str = "body") -> HTTPException:
+    msg = str(e)
+    name = _name_of(msg)
+    return HTTPException(status_code=422, detail=[{"loc": ["body", name if name != "body" else default_loc],
+                                                   "msg": msg, "type": "value_error"}])
+
+
+def _finite(d: dict) -> dict:
+    """Nothing non-finite ever leaves the API."""
+    return {k: (v if not isinstance(v, float) or math.isfinite(v) else None) for k, v in d.items()}
+
+
+def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> FastAPI:
+    app = FastAPI(title="yanksim", version="0.1.0", lifespan=lifespan,
+                  description="Live bilateral-teleoperation simulator (PD force control with yank). "
+                              "SI units throughout.")
+
+    @app.get("/", include_in_schema=False)
+    def index():
+        return FileResponse(STATIC / "index.html")
+
+    @app.get("/static/{name}", include_in_schema=False)
+    def static(name: str):
+        files = {p.name: p for p in STATIC.iterdir() if p.is_file()}
+        if name not in files:  # a fixed set: no path ever reaches the file system
+            raise HTTPException(404, "not found")
+        return FileResponse(files[name])
+
+    @app.get("/api/health", response_model=Health)
+    def health():
+        return Health(ok=True, runner_alive=runner.running, viser_port=viser_port, version="0.1.0")
+
+    @app.get("/api/state", response_model=State)
+    def state():
+        s = runner.snapshot_state()
+        s.pop("twin", None)
+        return State(**_finite({k: s[k] for k in State.model_fields}))
+
+    @app.get("/api/params")
+    def get_params() -> dict:
+        p = runner.sim.params
+        s1, s2, s3 = p.controller.sigmas
+        return {"params": p.flat(), "derived": {"eta": p.controller.eta, "sigma1": s1, "sigma2": s2,
+                                                "sigma3": s3}}
+
+    @app.patch("/api/params")
+    def patch_params(body: ParamsPatch) -> dict:  # type: ignore[valid-type]
+        changes = {k: v for k, v in body.model_dump(by_alias=True).items() if v is not None}
+        try:
+            runner.set_params(**changes)
+        except ValueError as e:
+            raise _unprocessable(e) from None
+        return get_params()
+
+    @app.put("/api/force-control", response_model=Ok)
+    def force_control(body: ForceControl):
+        runner.set_force_control(body.mode)
+        return Ok()
+
+    @app.put("/api/scenario", response_model=Ok)
+    def scenario(body: ScenarioIn):
+        runner.set_scenario(body.name)
+        return Ok()
+
+    @app.post("/api/reset", response_model=Ok)
+    def reset():
+        runner.reset()
+        return Ok()
+
+    @app.put("/api/run", response_model=Ok)
+    def run(body: RunIn):
+        try:
+            runner.set_run(paused=body.paused, speed=body.speed)
+        except ValueError as e:
+            raise _unprocessable(e, "speed") from None
+        return Ok()
+
+    @app.put("/api/operator", response_model=Ok)
+    def operator(body: OperatorIn):
+        if body.target_m is None and body.kind is None:
+            raise HTTPException(422, detail=[{"loc": ["body"], "msg": "give target_m or kind",
+                                              "type": "value_error"}])
+        try:
+            if body.kind is not None:
+                runner.set_operator(body.kind)
+            if body.target_m is not None:
+                runner.set_operator_target(body.target_m)
+        except ValueError as e:
+            raise _unprocessable(e, "target_m") from None
+        return Ok()
+
+    @app.put("/api/compare", response_model=Ok)
+    def compare(body: CompareIn):
+        runner.set_compare(body.on)
+        return Ok()
+
+    @app.get("/api/recording")
+    def recording(seconds: float = Query(5.0, gt=0, le=MAX_RECORDING_S, description="last N seconds"),
+                  format: Literal["csv", "json"] = "csv"):
+        data = runner.recording(seconds)
+        if format == "json":
+            return JSONResponse({"channels": list(CHANNELS), "samples": data.shape[1],
+                                 "data": {c: np.nan_to_num(data[i]).tolist() for i, c in enumerate(CHANNELS)}})
+        buf = io.StringIO()
+        np.savetxt(buf, data.T, delimiter=",", header=",".join(CHANNELS), comments="", fmt="%.9g")
+        return PlainTextResponse(buf.getvalue(), media_type="text/csv",
+                                 headers={"Content-Disposition": 'attachment; filename="yanksim.csv"'})
+
+    return app

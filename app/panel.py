@@ -1,0 +1,267 @@
+"""The control panel (viser GUI): the live P/PD toggle, gain and filter sliders,
+scenario and run controls, operator buttons, recording export, and uPlot charts.
+
+User changes go to the runner's one command path; a refused value (outside its rule,
+e.g. eqs. 40-42 for the filter) raises a notification to that user and the control
+springs back. Changes made elsewhere (the HTTP API, another tab) are pulled into the
+controls by :meth:`Panel.sync`, as programmatic updates (``event.client is None``),
+which the callbacks ignore.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+import viser
+import viser.uplot as uplot
+
+import core
+from core.layout import CHANNELS
+
+from .ring import minmax_envelope
+from .runner import Runner
+
+log = logging.getLogger("yanksim.panel")
+CH = {c: i for i, c in enumerate(CHANNELS)}
+WINDOW_S = 4.0
+COLUMNS = 400  # min/max pairs per chart: <= 800 points a series
+
+
+@dataclass
+class SliderSpec:
+    label: str
+    name: str  # parameter name for SimParams.replace
+    lo: float
+    hi: float
+    step: float
+    get: Callable[[core.SimParams], float]
+    log10: bool = False  # the slider shows log10 of the value
+    hint: str = ""
+
+
+SLIDERS = (
+    SliderSpec("y1 (position P) [1/s^2]", "y1", 100, 20000, 100, lambda p: p.controller.y1,
+               hint="eq. 27: e_p'' + w1 e_p' + y1 e_p = 0"),
+    SliderSpec("w1 (position D) [1/s]", "w1", 10, 1000, 5, lambda p: p.controller.w1),
+    SliderSpec("y2 (force P) [1/s^2]", "y2", 1, 500, 1, lambda p: p.controller.y2,
+               hint="eq. 28: e_f'' + w2 e_f' + y2 e_f = 0"),
+    SliderSpec("w2 (force D, yank) [1/s]", "w2", 0, 50, 0.5, lambda p: p.controller.w2,
+               hint="used in PD only; P is w2 = 0"),
+    SliderSpec("eta = k_es/k_em", "eta", 0.1, 10, 0.05, lambda p: p.controller.eta,
+               hint="sigma1 = eta/(eta+1), sigma2 = 1/(eta+1); sigma3 kept"),
+    SliderSpec("alpha", "alpha", 0.01, 1.99, 0.01, lambda p: p.filter.alpha, hint="eq. 40: 0 < alpha < 2"),
+    SliderSpec("log10 beta", "beta", -6, 0.5, 0.05, lambda p: p.filter.beta, log10=True,
+               hint="eq. 41: 0 < beta < 4 - 2 alpha"),
+    SliderSpec("log10 gamma", "gamma", -8, 0, 0.05, lambda p: p.filter.gamma, log10=True,
+               hint="eq. 42: 0 < gamma < 4 alpha beta / (2 - alpha)"),
+    SliderSpec("DOB cutoff g_dis [rad/s]", "g_dis_radps", 100, 5000, 50, lambda p: p.observers.g_dis_radps),
+    SliderSpec("RFOB cutoff g_reac [rad/s]", "g_reac_radps", 100, 5000, 50,
+               lambda p: p.observers.g_reac_radps),
+    SliderSpec("hand stiffness [N/m]", "hand_stiffness_Npm", 20, 2000, 10,
+               lambda p: p.operator.hand_stiffness_Npm),
+)
+
+
+def _to_slider(spec: SliderSpec, value: float) -> float:
+    v = math.log10(value) if spec.log10 else value
+    return float(min(spec.hi, max(spec.lo, round(v / spec.step) * spec.step)))
+
+
+def _from_slider(spec: SliderSpec, v: float) -> float:
+    return 10.0 ** v if spec.log10 else float(v)
+
+
+class Panel:
+    def __init__(self, server: viser.ViserServer, runner: Runner):
+        self.server, self.runner = server, runner
+        gui = server.gui
+        self._seen_version = -1
+        gui.configure_theme(control_width="large", dark_mode=True)
+        gui.add_markdown("**Force control** — P: w2 = 0, the usual scheme; PD: with yank (the paper)")
+        self.pd = gui.add_checkbox("PD force control (yank)", runner.sim.force_control == "PD",
+                                   hint="toggle live: the state does not jump")
+        self.mode_md = gui.add_markdown("")
+        self.status = gui.add_markdown("")
+        with gui.add_folder("Operator"):
+            self.robot = gui.add_button("Operator robot: 5.8 N push (exp. 1)")
+            self.hammer = gui.add_button("Auto-hammer (exp. 2)")
+            gui.add_markdown("Grab the orange handle to take over again.")
+        with gui.add_folder("Scenario and run"):
+            self.scenario = gui.add_dropdown("Scenario", tuple(core.SCENARIOS),
+                                             initial_value=runner.sim.scenario.name)
+            self.reset = gui.add_button("Reset (pulls the nail out)")
+            self.pause = gui.add_checkbox("Pause", runner.paused)
+            self.step = gui.add_button("Single step (1 ms)")
+            self.speed = gui.add_slider("Speed (x real time)", 0.01, 1.0, 0.01, runner.speed)
+            self.compare = gui.add_checkbox("Compare P and PD (twin)", False,
+                                            hint="a twin runs the other mode on the same hand input")
+        with gui.add_folder("Gains and filter"):
+            self.sliders = {}
+            for spec in SLIDERS:
+                h = gui.add_slider(spec.label, spec.lo, spec.hi, spec.step,
+                                   _to_slider(spec, spec.get(runner.sim.params)), hint=spec.hint or None)
+                self.sliders[spec.name] = (spec, h)
+            self.derived = gui.add_markdown("")
+        with gui.add_folder("Record"):
+            self.rec_seconds = gui.add_slider("Seconds to export", 1.0, 30.0, 1.0, 10.0)
+            self.export = gui.add_button("Export CSV")
+        self.charts = self._make_charts()
+        self._wire()
+        self.sync(force=True)
+
+    # -- charts --------------------------------------------------------------------------
+    def _make_charts(self) -> dict:
+        gui = self.server.gui
+        x_scale = {"x": uplot.Scale(time=False, range=(-WINDOW_S, 0.0)),
+                   "mode": uplot.Scale(range=(-0.05, 1.05))}
+        mode_series = uplot.Series(label="PD on (1) / P (0)", stroke="#aaaaaa", width=1, scale="mode",
+                                   dash=(4.0, 4.0))
+        axes = (uplot.Axis(), uplot.Axis(), uplot.Axis(scale="mode", side=1, show=False))
+
+        def chart(title, series, order):
+            zeros = tuple(np.zeros(2) for _ in range(len(series) + 2))
+            return gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series, mode_series),
+                                 title=title, scales=x_scale, axes=axes, aspect=1.6, order=order)
+
+        twin = self.runner.twin is not None
+        self._charts_twin = twin
+        return {
+            "pos": chart("Position [mm]", (uplot.Series(label="x_m", stroke="#e6553a", width=1.5),
+                                           uplot.Series(label="x_s", stroke="#3a8ee6", width=1.5),
+                                           uplot.Series(label="hand target", stroke="#f0d9a0", width=1)), 100),
+            "force": chart("Force [N] (f_m and -f_s: on top of each other = transparent)",
+                           (uplot.Series(label="f_m", stroke="#e6553a", width=1.5),
+                            uplot.Series(label="-f_s", stroke="#3a8ee6", width=1.5),
+                            *((uplot.Series(label="-f_s twin", stroke="#e04040", width=1, dash=(3.0, 2.0)),)
+                              if twin else ())), 101),
+            "yank": chart("Yank [N/s]", (uplot.Series(label="yank_m", stroke="#e6553a", width=1.5),
+                                         uplot.Series(label="-yank_s", stroke="#3a8ee6", width=1.5)), 102),
+            "err": chart("Errors: e_p [mm], e_f [N]",
+                         (uplot.Series(label="e_p = x_m - x_s", stroke="#8fd14f", width=1.5),
+                          uplot.Series(label="e_f = f_m + f_s", stroke="#d14fc4", width=1.5)), 103),
+        }
+
+    def rebuild_charts(self) -> None:
+        for h in self.charts.values():
+            h.remove()
+        self.charts = self._make_charts()
+
+    def update_charts(self) -> None:
+        r = self.runner
+        data = r.recording(WINDOW_S)
+        if data.shape[1] < 2:
+            return
+        twin = r.recording(WINDOW_S, twin=True) if self._charts_twin else None
+        t = data[CH["t"]]
+        now = t[-1]
+        g = lambda k: data[CH[k]]  # noqa: E731
+        mode = self._mode_series(t, r)
+        rows = {
+            "pos": [1e3 * g("x_m"), 1e3 * g("x_s"), 1e3 * g("target")],
+            "force": [g("f_m"), -g("f_s")],
+            "yank": [g("yank_m"), -g("yank_s")],
+            "err": [1e3 * (g("x_m") - g("x_s")), g("f_m") + g("f_s")],
+        }
+        if twin is not None:
+            tw = np.full(t.shape, np.nan)
+            if twin.shape[1]:
+                k = min(twin.shape[1], t.shape[0])
+                tw[-k:] = -twin[CH["f_s"], -k:]
+            rows["force"].append(np.nan_to_num(tw, nan=0.0))
+        with self.server.atomic():
+            for key, ys in rows.items():
+                xd, yd = minmax_envelope(t - now, np.vstack(ys + [mode]), COLUMNS)
+                self.charts[key].data = (xd, *[np.nan_to_num(y) for y in yd])
+
+    @staticmethod
+    def _mode_series(t: np.ndarray, r: Runner) -> np.ndarray:
+        switches = list(r.mode_switches)
+        cur = 1.0 if r.sim.force_control == "PD" else 0.0
+        if not switches:
+            return np.full(t.shape, cur)
+        times = np.array([s[0] for s in switches])
+        vals = np.array([1.0 if s[1] == "PD" else 0.0 for s in switches])
+        first = 1.0 - vals[0]  # the mode before the first switch
+        idx = np.searchsorted(times, t, side="right")
+        return np.where(idx == 0, first, vals[np.maximum(idx - 1, 0)])
+
+    # -- callbacks -----------------------------------------------------------------------
+    def _refuse(self, client, err: Exception) -> None:
+        if client is not None:
+            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
+        self.sync(force=True)
+
+    def _wire(self) -> None:
+        r = self.runner
+
+        def user(fn):
+            async def cb(event):
+                if event.client is None:  # our own programmatic update
+                    return
+                try:
+                    fn(event)
+                except ValueError as e:
+                    self._refuse(event.client, e)
+                except Exception as e:  # never let a GUI callback break the app
+                    log.exception("GUI callback failed")
+                    self._refuse(event.client, e)
+            return cb
+
+        self.pd.on_update(user(lambda e: r.set_force_control("PD" if self.pd.value else "P")))
+        self.robot.on_click(user(lambda e: r.set_operator("constant")))
+        self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
+        self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
+        self.reset.on_click(user(lambda e: r.reset()))
+        self.pause.on_update(user(lambda e: r.set_run(paused=self.pause.value)))
+        self.step.on_click(user(lambda e: r.single_step(10)))
+        self.speed.on_update(user(lambda e: r.set_run(speed=float(self.speed.value))))
+        self.compare.on_update(user(lambda e: r.set_compare(self.compare.value)))
+        self.export.on_click(user(self._export))
+        for name, (spec, h) in self.sliders.items():
+            h.on_update(user(lambda e, n=name, sp=spec, hh=h: r.set_params(**{n: _from_slider(sp, hh.value)})))
+
+    def _export(self, event) -> None:
+        data = self.runner.recording(float(self.rec_seconds.value))
+        buf = io.StringIO()
+        np.savetxt(buf, data.T, delimiter=",", header=",".join(CHANNELS), comments="", fmt="%.9g")
+        event.client.send_file_download("yanksim.csv", buf.getvalue().encode())
+
+    # -- pull state into the controls ----------------------------------------------------
+    def sync(self, force: bool = False) -> None:
+        r = self.runner
+        if not force and r.version == self._seen_version:
+            self._update_status()
+            return
+        self._seen_version = r.version
+        p = r.sim.params
+        want = [(self.pd, r.sim.force_control == "PD"), (self.pause, r.paused), (self.speed, r.speed),
+                (self.scenario, r.sim.scenario.name), (self.compare, r.twin is not None)]
+        want += [(h, _to_slider(spec, spec.get(p))) for spec, h in self.sliders.values()]
+        for h, v in want:
+            if h.value != v:
+                h.value = v
+        if self._charts_twin != (r.twin is not None):
+            self.rebuild_charts()
+        s1, s2, s3 = p.controller.sigmas
+        f = p.filter
+        self.derived.content = (
+            f"sigma1 = {s1:.3f}, sigma2 = {s2:.3f}, sigma3 = 1/{1 / s3:.0f} m/N  \n"
+            f"beta = {f.beta:.3g} (< {4 - 2 * f.alpha:.3g}), gamma = {f.gamma:.3g} "
+            f"(< {4 * f.alpha * f.beta / (2 - f.alpha):.3g})")
+        mode = r.sim.force_control
+        self.mode_md.content = (f"## Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}")
+        self._update_status()
+
+    def _update_status(self) -> None:
+        r = self.runner
+        st = r.stats
+        fault = f"  \n**fault:** {r.fault}" if r.fault else ""
+        self.status.content = (
+            f"t = {r.sim.t:.2f} s, operator: {r.sim.operator}, nail {1e3 * r.sim.nail_depth:.2f} mm  \n"
+            f"real-time factor {st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.2f} ms, "
+            f"late chunks {st.late_chunks}{fault}")

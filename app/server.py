@@ -1,0 +1,74 @@
+"""`yanksim serve`: the runner thread, the viser server and the FastAPI app, one process.
+
+Start-up order: warm the JIT (numba's first compile holds the GIL), build the runner,
+then the servers; the runner and viser start and stop in FastAPI's lifespan, so Ctrl-C
+and SIGTERM (which uvicorn turns into a graceful exit) stop everything.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import time
+import webbrowser
+
+import uvicorn
+
+import core
+
+from .api import create_app
+from .runner import Runner
+
+log = logging.getLogger("yanksim")
+LOCAL = ("127.0.0.1", "localhost", "::1")
+
+
+def warm_up() -> float:
+    t = time.perf_counter()
+    core.simulate("nail", duration=0.001)
+    return time.perf_counter() - t
+
+
+def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.0.1",
+          viser_port: int = 8080, params: core.SimParams | None = None):
+    """(runner, viewer, app) wired together, not yet started."""
+    from .viewer import Viewer
+
+    runner = Runner(params, scenario=scenario, force_control=force_control)
+    viewer = Viewer(runner, host=host, port=viser_port)
+
+    @contextlib.asynccontextmanager
+    async def lifespan(app):
+        runner.start()
+        viewer.start()
+        try:
+            yield
+        finally:
+            viewer.stop()
+            runner.stop()
+
+    app = create_app(runner, viser_port=viewer.port, lifespan=lifespan)
+    return runner, viewer, app
+
+
+def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, scenario: str = "nail",
+          force_control: str = "PD", open_browser: bool = False) -> int:
+    core.get_scenario(scenario)
+    if host not in LOCAL:
+        print(f"WARNING: listening on {host}: anyone who can reach this host can drive the simulator "
+              "(there is no authentication). Use the default 127.0.0.1 unless you mean it.")
+    print(f"yanksim: compiling the kernel ... {warm_up():.1f} s", flush=True)
+    runner, viewer, app = build(scenario, force_control, host, viser_port)
+    url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
+    print(f"yanksim: open {url}   (3D viewer on port {viewer.port}, API docs at {url}docs)", flush=True)
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on",
+                            timeout_graceful_shutdown=1)
+    server = uvicorn.Server(config)
+    if open_browser:
+        webbrowser.open(url)
+    try:
+        server.run()
+    finally:
+        viewer.stop()
+        runner.stop()
+    return 0
