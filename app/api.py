@@ -222,8 +222,8 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
                   format: Literal["csv", "json"] = "csv"):
         data = runner.recording(seconds)
         if format == "json":
-            return JSONResponse({"channels": list(CHANNELS), "samples": data.shape[1],
-                                 "data": {c: np.nan_to_num(data[i]).tolist() for i, c in enumerate(CHANNELS)}})
+            series = {c: np.nan_to_num(data[i]).tolist() for i, c in enumerate(CHANNELS)}
+            return JSONResponse({"channels": list(CHANNELS), "samples": data.shape[1], "data": series})
         buf = io.StringIO()
         np.savetxt(buf, data.T, delimiter=",", header=",".join(CHANNELS), comments="", fmt="%.9g")
         return PlainTextResponse(buf.getvalue(), media_type="text/csv",

@@ -13,8 +13,8 @@ from __future__ import annotations
 import io
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 import viser
@@ -81,7 +81,8 @@ class Panel:
         self.server, self.runner = server, runner
         gui = server.gui
         self._seen_version = -1
-        gui.configure_theme(control_width="large", dark_mode=True)
+        gui.configure_theme(control_layout="fixed", control_width="medium", dark_mode=True,
+                            show_share_button=False)
         gui.add_markdown("**Force control** — P: w2 = 0, the usual scheme; PD: with yank (the paper)")
         self.pd = gui.add_checkbox("PD force control (yank)", runner.sim.force_control == "PD",
                                    hint="toggle live: the state does not jump")
@@ -110,7 +111,11 @@ class Panel:
         with gui.add_folder("Record"):
             self.rec_seconds = gui.add_slider("Seconds to export", 1.0, 30.0, 1.0, 10.0)
             self.export = gui.add_button("Export CSV")
+        self.chart_panel = gui.add_panel()
+        self._chart_tab = self.chart_panel.add_tab("Live charts (last 4 s)", viser.Icon.CHART_LINE)
         self.charts = self._make_charts()
+        self.chart_panel.dock_left()
+        self.chart_panel.set_width(440)
         self._wire()
         self.sync(force=True)
 
@@ -125,16 +130,17 @@ class Panel:
 
         def chart(title, series, order):
             zeros = tuple(np.zeros(2) for _ in range(len(series) + 2))
-            return gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series, mode_series),
-                                 title=title, scales=x_scale, axes=axes, aspect=1.6, order=order)
+            with self._chart_tab:
+                return gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series, mode_series),
+                                     title=title, scales=x_scale, axes=axes, aspect=2.2, order=order)
 
         twin = self.runner.twin is not None
         self._charts_twin = twin
         return {
             "pos": chart("Position [mm]", (uplot.Series(label="x_m", stroke="#e6553a", width=1.5),
                                            uplot.Series(label="x_s", stroke="#3a8ee6", width=1.5),
-                                           uplot.Series(label="hand target", stroke="#f0d9a0", width=1)), 100),
-            "force": chart("Force [N] (f_m and -f_s: on top of each other = transparent)",
+                                           uplot.Series(label="hand", stroke="#f0d9a0", width=1)), 100),
+            "force": chart("Force [N]: f_m on -f_s = transparent",
                            (uplot.Series(label="f_m", stroke="#e6553a", width=1.5),
                             uplot.Series(label="-f_s", stroke="#3a8ee6", width=1.5),
                             *((uplot.Series(label="-f_s twin", stroke="#e04040", width=1, dash=(3.0, 2.0)),)
@@ -223,7 +229,8 @@ class Panel:
         self.compare.on_update(user(lambda e: r.set_compare(self.compare.value)))
         self.export.on_click(user(self._export))
         for name, (spec, h) in self.sliders.items():
-            h.on_update(user(lambda e, n=name, sp=spec, hh=h: r.set_params(**{n: _from_slider(sp, hh.value)})))
+            h.on_update(user(lambda e, n=name, sp=spec, hh=h:
+                             r.set_params(**{n: _from_slider(sp, hh.value)})))
 
     def _export(self, event) -> None:
         data = self.runner.recording(float(self.rec_seconds.value))

@@ -36,9 +36,8 @@ class Scene:
         sc = server.scene
         sc.set_up_direction("+z")
         cam = server.initial_camera
-        cam.position = (0.55, -3.3, 2.0)
-        cam.look_at = (0.45, 0.0, 0.0)
-        sc.add_grid("/grid", width=4.0, height=3.0, cell_size=0.1, position=(0.5, 0.0, -0.06))
+        cam.position = (0.4, -2.3, 1.5)
+        cam.look_at = (0.4, 0.05, 0.1)
         sc.add_box("/base", color=(55, 60, 70), dimensions=(2.4, 1.5, 0.04), position=(0.5, 0.0, -0.04))
         for y in (Y_MASTER, Y_SLAVE):
             sc.add_box(f"/rail{y:+.2f}", color=(90, 95, 105), dimensions=(2.1, 0.06, 0.03),
@@ -129,8 +128,12 @@ class Scene:
             self.flash.visible = now < self._flash_until
             self.arrow_m.points = _arrow(xm, -s["f_m"], Y_MASTER - 0.2, 0.2)
             self.arrow_s.points = _arrow(xs, -s["f_s"], Y_SLAVE + 0.2, 0.35)
-            self.label_m.text = f"hand {s['f_op']:+.1f} N   felt {-s['f_m']:+.1f} N   x_m {1e3 * s['x_m']:.1f} mm"
-            self.label_s.text = f"contact {s['f_env']:.1f} N   f_s {s['f_s']:+.1f} N   x_s {1e3 * s['x_s']:.1f} mm"
+            self.label_m.text = (f"hand {s['f_op']:+.1f} N   felt {-s['f_m']:+.1f} N   "
+                                 f"x_m {1e3 * s['x_m']:.1f} mm")
+            self.label_s.text = (f"contact {s['f_env']:.1f} N   f_s {s['f_s']:+.1f} N   "
+                                 f"x_s {1e3 * s['x_s']:.1f} mm")
+            self.label_m.position = (xm, Y_MASTER - 0.3, 0.45)
+            self.label_s.position = (xs, Y_SLAVE + 0.3, 0.62)
             if self.nail is not None:
                 self.nail.position = (W * (nail_m + s["nail_depth"]), Y_SLAVE, 0.35)
                 self.label_nail.text = f"nail depth {1e3 * s['nail_depth']:.2f} mm"
