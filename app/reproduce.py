@@ -74,7 +74,7 @@ def _fmt(v, nd=3) -> str:
 
 
 def _diff(ours, paper) -> str:
-    if ours is None or not math.isfinite(ours) or not paper:
+    if ours is None or paper is None or not math.isfinite(ours) or not paper:
         return "n/a"
     return f"{100.0 * (ours - paper) / abs(paper):+.0f} %"
 
@@ -532,7 +532,7 @@ def main_rows(R) -> list[tuple]:
     for m in ("P", "PD"):
         rows += [("Fig. 5", f"force settling time {m} [s]", PAPER[f"settle_{m}"], e1[m]["settling_5pct_s"]),
                  ("Fig. 5", f"steady-state force error {m} [%]", PAPER[f"sse_{m}"], e1[m]["sse_pct"]),
-                 ("Fig. 5", f"true-force error, slave k_t +5 % {m} [%]", PAPER[f"sse_{m}"],
+                 ("Fig. 5", f"true-force error, slave k_t +5 % {m} [%] (sensitivity)", None,
                   e1[m]["sse_kt5pct_true_pct"]),
                  ("Fig. 5", f"master position overshoot {m} [%]", PAPER[f"overshoot_{m}"],
                   e1[m]["overshoot_x_m_pct"])]
