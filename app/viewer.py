@@ -20,7 +20,7 @@ from core.layout import CHANNELS
 
 from .panel import Panel
 from .runner import Runner
-from .scene import W, Scene
+from .scene import Scene, W
 
 log = logging.getLogger("yanksim.viewer")
 I_FENV = CHANNELS.index("f_env")
@@ -48,10 +48,19 @@ class Viewer:
     def _wire_drag(self) -> None:
         lo, hi = self.runner.sim.params.master.x_min_m, self.runner.sim.params.master.x_max_m
 
+        grabs: dict[int, tuple[float, float]] = {}  # client -> (pointer x, master x) at grab
+
         async def on_drag(event: viser.SceneNodeDragEvent) -> None:
-            x = float(np.clip(event.end_position[0] / W, lo, hi))
-            if np.isfinite(x):
-                self.runner.set_operator_target(x)
+            px = float(event.end_position[0])
+            if not np.isfinite(px):
+                return
+            if event.phase == "start" or event.client_id not in grabs:
+                grabs[event.client_id] = (px, self.runner.sim.state["x_m"])
+            p0, x0 = grabs[event.client_id]
+            # the hand moves as much as the pointer did: grabbing off-centre causes no jump
+            self.runner.set_operator_target(float(np.clip(x0 + (px - p0) / W, lo, hi)))
+            if event.phase == "end":
+                grabs.pop(event.client_id, None)
 
         self.scene.handle.on_drag(on_drag)
         self.scene.master.on_drag(on_drag)

@@ -1,0 +1,154 @@
+"""The real page in headless Chromium (Debian's, driven by Playwright): it renders, the
+master's handle can be dragged, the P/PD toggle and a slider reach the simulation."""
+
+from __future__ import annotations
+
+import io
+import time
+
+import numpy as np
+import pytest
+
+from tests.conftest import ARTIFACTS
+
+# Screen pixel (in the iframe) of a scene node's origin, shifted by dx world units along x.
+PROJECT_JS = """([name, dx]) => {
+  const m = window.__viserMutable;
+  const node = m.nodeRefFromName[name];
+  node.updateWorldMatrix(true, false);
+  const e = node.matrixWorld.elements;
+  const cam = m.camera;
+  cam.updateMatrixWorld();
+  const R = m.nodeRefFromName[""].matrixWorld.elements;  // viser's frame (z up) in three's
+  const v = [e[12] + R[0] * dx, e[13] + R[1] * dx, e[14] + R[2] * dx, 1];
+  const mul = (M, x) => [0, 1, 2, 3].map(
+    r => M[r] * x[0] + M[4 + r] * x[1] + M[8 + r] * x[2] + M[12 + r] * x[3]);
+  const p = mul(cam.projectionMatrix.elements, mul(cam.matrixWorldInverse.elements, v));
+  const rect = m.canvas.getBoundingClientRect();
+  return [rect.left + (p[0] / p[3] + 1) / 2 * rect.width, rect.top + (1 - p[1] / p[3]) / 2 * rect.height];
+}"""
+
+
+def viser_frame(page, timeout=30.0):
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        for f in page.frames[1:]:
+            try:
+                if f.evaluate("!!(window.__viserMutable && window.__viserMutable.nodeRefFromName"
+                              " && window.__viserMutable.nodeRefFromName['/master/handle'])"):
+                    return f
+            except Exception:
+                pass
+        time.sleep(0.25)
+    raise AssertionError("the viser client never showed the master's handle")
+
+
+@pytest.fixture(scope="module")
+def page(server, browser):
+    pg = browser.new_page(viewport={"width": 1400, "height": 900})
+    pg.goto(server.url + "/")
+    frame = viser_frame(pg)
+    frame.get_by_label("PD force control (yank)").wait_for(timeout=30_000)
+    yield pg, frame
+    pg.close()
+
+
+def state(server):
+    return server.client.get("/api/state").json()
+
+
+def test_page_renders_a_3d_scene(server, page):
+    pg, frame = page
+    time.sleep(1.0)
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    png = pg.screenshot(path=str(ARTIFACTS / "page.png"))
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(io.BytesIO(png))
+    box = frame.evaluate("(() => { const r = window.__viserMutable.canvas.getBoundingClientRect();"
+                         " return [r.left, r.top, r.width, r.height]; })()")
+    frame_box = pg.locator("iframe").bounding_box()
+    x0, y0 = int(frame_box["x"] + box[0]), int(frame_box["y"] + box[1])
+    canvas = img[y0:y0 + int(box[3]), x0:x0 + int(box[2]), :3]
+    assert canvas.size > 0
+    # a rendered scene has many distinct colours; a blank canvas has one
+    colours = np.unique((canvas * 255).astype(np.uint8).reshape(-1, 3), axis=0)
+    assert len(colours) > 50 and canvas.std() > 0.02
+
+
+def test_dragging_the_handle_moves_master_then_slave(server, page):
+    pg, frame = page
+    server.client.put("/api/scenario", json={"name": "free"})
+    time.sleep(0.5)
+    x0 = state(server)["x_m"]
+    fb = pg.locator("iframe").bounding_box()
+    hx, hy = frame.evaluate(PROJECT_JS, ["/master/handle", 0.0])
+    tx, ty = frame.evaluate(PROJECT_JS, ["/master/handle", 0.3])  # 30 mm further along the rail
+    sx, sy = fb["x"] + hx, fb["y"] + hy
+    dx_screen = (tx - hx, ty - hy)
+    pg.mouse.move(sx, sy)
+    pg.mouse.down()
+    for k in range(1, 21):
+        pg.mouse.move(sx + dx_screen[0] * k / 20, sy + dx_screen[1] * k / 20)
+        time.sleep(0.05)
+    time.sleep(0.3)
+    target = state(server)["target"]
+    pg.mouse.up()
+    assert target > x0 + 0.01, "the drag should move the hand target ~30 mm forward"
+    s = None
+    t = time.monotonic()
+    while time.monotonic() - t < 5:
+        s = state(server)
+        if s["x_m"] > x0 + 0.01 and s["x_s"] > x0 + 0.01:
+            break
+        time.sleep(0.1)
+    assert s["x_m"] > x0 + 0.01 and s["x_s"] > x0 + 0.01
+    assert s["operator"] == "hand"
+
+
+def test_clicking_the_toggle_switches_p_and_pd(server, page):
+    pg, frame = page
+    box = frame.get_by_label("PD force control (yank)")
+    assert state(server)["force_control"] == "PD"
+    box.click()
+    t = time.monotonic()
+    while state(server)["force_control"] != "P" and time.monotonic() - t < 5:
+        time.sleep(0.05)
+    assert state(server)["force_control"] == "P"
+    box.click()
+    t = time.monotonic()
+    while state(server)["force_control"] != "PD" and time.monotonic() - t < 5:
+        time.sleep(0.05)
+    assert state(server)["force_control"] == "PD"
+
+
+def test_a_slider_changes_the_gain_and_the_api_shows_it(server, page):
+    pg, frame = page
+    before = server.client.get("/api/params").json()["params"]["controller.w2"]
+    slider = frame.get_by_role("slider").nth(["y1", "w1", "y2", "w2"].index("w2") + 1)
+    slider.focus()
+    for _ in range(4):
+        slider.press("ArrowRight")
+    t = time.monotonic()
+    while time.monotonic() - t < 5:
+        now = server.client.get("/api/params").json()["params"]["controller.w2"]
+        if now != before:
+            break
+        time.sleep(0.05)
+    assert now == pytest.approx(before + 4 * 0.5)
+    server.client.patch("/api/params", json={"w2": 5.0})
+
+
+def test_an_api_change_shows_in_the_gui(server, page):
+    pg, frame = page
+    server.client.put("/api/force-control", json={"mode": "P"})
+    box = frame.get_by_label("PD force control (yank)")
+    t = time.monotonic()
+    while box.is_checked() and time.monotonic() - t < 5:
+        time.sleep(0.05)
+    assert not box.is_checked()
+    server.client.put("/api/force-control", json={"mode": "PD"})
+    t = time.monotonic()
+    while not box.is_checked() and time.monotonic() - t < 5:
+        time.sleep(0.05)
+    assert box.is_checked()
