@@ -29,7 +29,7 @@ from .runner import Runner
 log = logging.getLogger("yanksim.panel")
 CH = {c: i for i, c in enumerate(CHANNELS)}
 WINDOW_S = 4.0
-COLUMNS = 400  # min/max pairs per chart: <= 800 points a series
+COLUMNS = 300  # min/max pairs per chart (~1 per pixel column): <= 600 points a series
 
 
 @dataclass

@@ -68,7 +68,10 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
         webbrowser.open(url)
     try:
         server.run()
+    except KeyboardInterrupt:  # uvicorn re-raises Ctrl-C after its graceful shutdown
+        pass
     finally:
         viewer.stop()
         runner.stop()
+    print("yanksim: stopped", flush=True)
     return 0

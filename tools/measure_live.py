@@ -1,0 +1,117 @@
+"""Measure the live app with one headless browser attached (figures printed, nothing asserted).
+
+    .venv/bin/python tools/measure_live.py [--seconds 60]
+
+Starts `yanksim serve` on free ports, opens the page in Debian's headless Chromium,
+auto-hammers the nail, and over the run reports: the runner's drift, late chunks and
+real-time factor, the server process's CPU (from /proc), the bytes per second sent
+to the browser on viser's websocket (the kernel's socket counters, via ss), and the delay from an operator change to
+slave motion (API call -> command applied -> slave moved 50 um).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from tests.conftest import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def bytes_sent(port: int) -> int:
+    """Bytes the server has sent on its established sockets from ``port`` (ss's bytes_sent)."""
+    out = subprocess.run(["ss", "-tinH", "state", "established", f"( sport = :{port} )"],
+                         capture_output=True, text=True).stdout
+    return sum(int(m) for m in re.findall(r"bytes_sent:(\d+)", out))
+
+
+def operator_delay(c, trials: int = 10) -> dict:
+    """Step the hand target and time the chain; median and worst over ``trials``."""
+    applied, moved, sim_ms = [], [], []
+    c.put("/api/scenario", json={"name": "free"})
+    time.sleep(1.0)
+    for k in range(trials):
+        s0 = c.get("/api/state").json()
+        goal = 0.02 if k % 2 == 0 else 0.0
+        t0 = time.perf_counter()
+        c.put("/api/operator", json={"target_m": goal})
+        t_app = None
+        while time.perf_counter() - t0 < 2.0:
+            s = c.get("/api/state").json()
+            if t_app is None and abs(s["target"] - s0["target"]) > 1e-6:
+                t_app = time.perf_counter() - t0
+            if abs(s["x_s"] - s0["x_s"]) > 50e-6:
+                moved.append(time.perf_counter() - t0)
+                break
+        applied.append(t_app if t_app is not None else float("nan"))
+        rec = c.get("/api/recording", params={"seconds": 2.0, "format": "json"}).json()["data"]
+        t, tg, xs = rec["t"], rec["target"], rec["x_s"]
+        i0 = next(i for i in range(1, len(t)) if abs(tg[i] - tg[i - 1]) > 1e-9 and t[i] > s0["t"] - 0.01)
+        i1 = next((i for i in range(i0, len(t)) if abs(xs[i] - xs[i0]) > 50e-6), len(t) - 1)
+        sim_ms.append(1e3 * (t[i1] - t[i0]))
+        time.sleep(1.2)
+    med = lambda v: sorted(v)[len(v) // 2]  # noqa: E731
+    return {"command_applied_ms": 1e3 * med(applied), "api_to_slave_moved_ms": 1e3 * med(moved),
+            "api_to_slave_moved_worst_ms": 1e3 * max(moved), "sim_target_to_slave_ms": med(sim_ms)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=60.0)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    srv = start_server("--scenario", "nail")
+    c = srv.client
+    try:
+        with sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
+            pg = b.new_page(viewport={"width": 1400, "height": 900})
+            pg.goto(srv.url + "/")
+            time.sleep(8.0)  # client up, first scene burst done
+            c.put("/api/operator", json={"kind": "hammer"})
+            b0, cpu0 = bytes_sent(srv.viser_port), cpu_seconds(srv.proc.pid)
+            s0 = c.get("/api/state").json()
+            w0 = time.monotonic()
+            time.sleep(a.seconds)
+            s1 = c.get("/api/state").json()
+            w1 = time.monotonic()
+            b1, cpu1 = bytes_sent(srv.viser_port), cpu_seconds(srv.proc.pid)
+            delay = operator_delay(c)
+            b.close()
+        wall = w1 - w0
+        out = {
+            "seconds": round(wall, 1),
+            "sim_over_wall": (s1["t"] - s0["t"]) / wall,
+            "rt_factor_reported": s1["rt_factor"],
+            "drift_ms": 1e3 * s1["drift_s"],
+            "late_chunks_over_run": s1["late_chunks"] - s0["late_chunks"],
+            "server_cpu_pct_of_one_core": 100.0 * (cpu1 - cpu0) / wall,
+            "viser_bytes_per_s_to_browser": (b1 - b0) / wall,
+            **delay,
+        }
+    finally:
+        srv.stop()
+    if a.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k:>30}: {v:.3f}" if isinstance(v, float) else f"{k:>30}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
