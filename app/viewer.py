@@ -9,6 +9,8 @@ path like every other change. Two users dragging at once: the latest update wins
 
 from __future__ import annotations
 
+import contextlib
+import io
 import logging
 import threading
 import time
@@ -29,7 +31,8 @@ I_FENV = CHANNELS.index("f_env")
 class Viewer:
     def __init__(self, runner: Runner, host: str = "127.0.0.1", port: int = 8080, fps: float = 25.0):
         self.runner = runner
-        self.server = viser.ViserServer(host=host, port=port, label="yanksim", verbose=False)
+        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: we print one URL
+            self.server = viser.ViserServer(host=host, port=port, label="yanksim", verbose=False)
         self.port = self.server.get_port()
         self.scene = Scene(self.server, runner.sim.params)
         self.panel = Panel(self.server, runner)

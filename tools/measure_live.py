@@ -3,10 +3,10 @@
     .venv/bin/python tools/measure_live.py [--seconds 60]
 
 Starts `yanksim serve` on free ports, opens the page in Debian's headless Chromium,
-auto-hammers the nail, and over the run reports: the runner's drift, late chunks and
-real-time factor, the server process's CPU (from /proc), the bytes per second sent
-to the browser on viser's websocket (the kernel's socket counters, via ss), and the delay from an operator change to
-slave motion (API call -> command applied -> slave moved 50 um).
+auto-hammers the nail, and reports: the runner's drift, late chunks and real-time
+factor, the server process's CPU (from /proc), the bytes per second sent to the
+browser on viser's websocket (the kernel's socket counters, via ss), and the delay
+from an operator change to slave motion (API call -> applied -> slave moved 50 um).
 """
 
 from __future__ import annotations
