@@ -290,6 +290,36 @@ class SimParams:
                           ("environment", EnvironmentParams)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name}={getattr(self, name)!r}: must be a {cls.__name__}")
+        if self.T_s != CONTROL_PERIOD_S:
+            for obj, n in ((self.observers, "g_dis_radps"), (self.observers, "g_reac_radps"),
+                           (self.filter, "lp_cutoff_radps"), (self.master, "velocity_cutoff_radps"),
+                           (self.slave, "velocity_cutoff_radps")):
+                _below_nyquist(obj, n, self.T_s)
+        self._check_resolved()
+
+    def _check_resolved(self) -> None:
+        """The explicit sub-step must resolve every spring it meets: omega*dt <= 1 and
+        c*dt/m <= 1 (half the method's stability limit, the other half for margin)."""
+        dt = self.T_s / self.substeps
+        e, o = self.environment, self.operator
+        m, s = self.master.mass_kg, self.slave.mass_kg
+        for name, k, c, mass in (
+                ("wall_stiffness_Npm", e.wall_stiffness_Npm, e.wall_damping_Nspm, s),
+                ("nail_stiffness_Npm", e.nail_stiffness_Npm, e.nail_damping_Nspm, s),
+                ("wood_stiffness_Npm", e.wood_stiffness_Npm, e.nail_damping_Nspm, s),
+                ("spring_stiffness_Npm", e.spring_stiffness_Npm, 0.0, s),
+                ("slave.stop_stiffness_Npm", self.slave.stop_stiffness_Npm,
+                 self.slave.stop_damping_Nspm, s),
+                ("master.stop_stiffness_Npm", self.master.stop_stiffness_Npm,
+                 self.master.stop_damping_Nspm, m),
+                ("hand_stiffness_Npm", o.hand_stiffness_Npm, o.hand_damping_Nspm, m),
+                ("hammer_stiffness_Npm", o.hammer_stiffness_Npm, o.hand_damping_Nspm, m)):
+            w_dt = math.sqrt(k / mass) * dt
+            if w_dt > 1.0 or c * dt / mass > 1.0:
+                raise ValueError(
+                    f"{name}={k!r}: a {mass:g} kg plant on it has omega*dt = {w_dt:.2f} with "
+                    f"substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1 and "
+                    f"damping*dt/m <= 1: raise substeps or lower the stiffness")
 
     # -- flat names -------------------------------------------------------------------
     def to_dict(self) -> dict:

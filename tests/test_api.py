@@ -80,9 +80,19 @@ def test_sweep_equals_simulate_and_runs_the_grid():
     assert np.array_equal(d.data[0, 0], ref.x_s[::10])
 
 
-def test_a_fault_stops_the_run_and_is_reported():
-    # One physics step per period cannot resolve a 1e9 N/m wall: the integrator blows up
-    # and the guard stops the run at that step.
-    r = core.simulate("wall", "P", duration=2.0, substeps=1, wall_stiffness_Npm=1e9)
-    assert r.fault != "" and len(r) < 20_000
-    assert np.all(np.isfinite(r.array()[:, :-1]))
+@pytest.mark.parametrize("value,reason", [(float("nan"), "non-finite state"),
+                                          (30.0, "velocity beyond 20 m/s")])
+def test_the_guard_stops_the_run_at_the_step_it_happens(value, reason):
+    from core.layout import SS, X_V
+
+    sim = core.Simulation(core.SimParams(), "wall")
+    sim.step(100)
+    sim.S[SS + X_V] = value  # a state no valid parameter set reaches: the guard's job
+    r = sim.step(1000)
+    assert r.fault == reason and len(r) == 1
+
+
+def test_a_stiffness_the_sub_step_cannot_resolve_is_refused():
+    with pytest.raises(ValueError, match="wall_stiffness_Npm=1000000000.0: .*omega\\*dt = 5.77"):
+        core.simulate("wall", "P", duration=0.1, substeps=1, wall_stiffness_Npm=1e9)
+    core.simulate("wall", "P", duration=0.1, substeps=10, wall_stiffness_Npm=1e9)  # resolved

@@ -113,13 +113,18 @@ def test_recording_holds_the_last_samples_in_order():
 
 
 def test_divergence_guard_resets_and_reports():
+    from core.layout import SS, X_V
+
     r, clock = make(scenario="wall")
-    r.sim.set_operator("constant")
-    r.set_params(substeps=1, wall_stiffness_Npm=1e9)  # valid values, unstable physics
-    for _ in range(200):
+    for _ in range(20):
         clock.t += 0.005
         r.tick()
-    assert r.stats.faults >= 1
+    r.command(lambda r: r.sim.S.__setitem__(SS + X_V, float("nan")))  # a runaway, injected
+    for _ in range(20):
+        clock.t += 0.005
+        r.tick()
+    assert r.stats.faults == 1
+    assert r.sim.t == pytest.approx(0.095, abs=2e-4)  # restarted at the fault, running again
     assert "reset to the scenario start" in r.fault
     s = r.snapshot_state()
     assert all(np.isfinite(v) for v in s.values() if isinstance(v, float))
