@@ -8,6 +8,7 @@ whose detail names the field and the rule, and changes nothing.
 from __future__ import annotations
 
 import io
+import logging
 import math
 import re
 from pathlib import Path
@@ -26,6 +27,47 @@ from .runner import SPEED_RANGE, Runner
 
 STATIC = Path(__file__).resolve().parent.parent / "static"
 MAX_RECORDING_S = 30.0
+MAX_BODY_BYTES = 64 * 1024
+
+
+class BodyLimit:
+    """ASGI middleware: a request body over MAX_BODY_BYTES gets a 413, unread."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        length = dict(scope.get("headers") or []).get(b"content-length")
+        if length is not None and (not length.isdigit() or int(length) > MAX_BODY_BYTES):
+            return await _reject(send)
+        seen = 0
+
+        async def limited():
+            nonlocal seen
+            msg = await receive()
+            seen += len(msg.get("body", b""))
+            if seen > MAX_BODY_BYTES:
+                raise _TooLarge()
+            return msg
+
+        try:
+            await self.app(scope, limited, send)
+        except _TooLarge:
+            await _reject(send)
+
+
+class _TooLarge(Exception):
+    pass
+
+
+async def _reject(send):
+    body = b'{"detail":"request body larger than %d bytes"}' % MAX_BODY_BYTES
+    await send({"type": "http.response.start", "status": 413,
+                "headers": [(b"content-type", b"application/json"),
+                            (b"content-length", str(len(body)).encode())]})
+    await send({"type": "http.response.body", "body": body})
 
 
 class Health(BaseModel):
@@ -36,26 +78,29 @@ class Health(BaseModel):
 
 
 class State(BaseModel):
-    t: float = Field(description="simulated time [s]")
-    x_m: float = Field(description="master position [m]")
-    x_s: float = Field(description="slave position [m]")
-    v_m: float = Field(description="master velocity [m/s]")
-    v_s: float = Field(description="slave velocity [m/s]")
-    f_m: float = Field(description="master reaction force, RFOB [N], + against +x")
-    f_s: float = Field(description="slave reaction force, RFOB [N]")
-    yank_m: float = Field(description="master yank [N/s]")
-    yank_s: float = Field(description="slave yank [N/s]")
-    f_op: float = Field(description="true operator force on the master [N], + in +x")
-    f_env: float = Field(description="true environment force on the slave [N]")
-    target: float = Field(description="operator hand target, smoothed [m]")
-    nail_depth: float = Field(description="nail depth [m]")
+    """The latest sample and the run status. A number is null only if it was not finite
+    (the divergence guard makes that a bug, never a state served)."""
+
+    t: float | None = Field(description="simulated time [s]")
+    x_m: float | None = Field(description="master position [m]")
+    x_s: float | None = Field(description="slave position [m]")
+    v_m: float | None = Field(description="master velocity [m/s]")
+    v_s: float | None = Field(description="slave velocity [m/s]")
+    f_m: float | None = Field(description="master reaction force, RFOB [N], + against +x")
+    f_s: float | None = Field(description="slave reaction force, RFOB [N]")
+    yank_m: float | None = Field(description="master yank [N/s]")
+    yank_s: float | None = Field(description="slave yank [N/s]")
+    f_op: float | None = Field(description="true operator force on the master [N], + in +x")
+    f_env: float | None = Field(description="true environment force on the slave [N]")
+    target: float | None = Field(description="operator hand target, smoothed [m]")
+    nail_depth: float | None = Field(description="nail depth [m]")
     force_control: Literal["P", "PD"]
     scenario: str
     operator: str
     paused: bool
     speed: float
-    rt_factor: float = Field(description="simulated seconds per wall second, last 2 s")
-    drift_s: float = Field(description="simulated minus owed time [s]")
+    rt_factor: float | None = Field(description="simulated seconds per wall second, last 2 s")
+    drift_s: float | None = Field(description="simulated minus owed time [s]")
     late_chunks: int
     compare: bool
     fault: str = Field(description="last divergence-guard report, empty if none")
@@ -137,6 +182,12 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
     app = FastAPI(title="yanksim", version="0.1.0", lifespan=lifespan,
                   description="Live bilateral-teleoperation simulator (PD force control with yank). "
                               "SI units throughout.")
+    app.add_middleware(BodyLimit)
+
+    @app.exception_handler(Exception)
+    async def unexpected(request, exc):  # logged and reported; the servers keep running
+        logging.getLogger("yanksim.api").exception("handler failed: %s %s", request.method, request.url.path)
+        return JSONResponse({"detail": f"internal error: {type(exc).__name__}: {exc}"}, status_code=500)
 
     @app.get("/", include_in_schema=False)
     def index():
@@ -217,7 +268,10 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
         runner.set_compare(body.on)
         return Ok()
 
-    @app.get("/api/recording")
+    @app.get("/api/recording", response_class=PlainTextResponse, responses={200: {
+        "description": "full-rate samples, one column per channel (core.layout.CHANNELS)",
+        "content": {"text/csv": {"schema": {"type": "string"}},
+                    "application/json": {"schema": {"type": "object"}}}}})
     def recording(seconds: float = Query(5.0, gt=0, le=MAX_RECORDING_S, description="last N seconds"),
                   format: Literal["csv", "json"] = "csv"):
         data = runner.recording(seconds)

@@ -51,12 +51,20 @@ def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.
     return runner, viewer, app
 
 
+def host_warning(host: str) -> str | None:
+    """The warning printed when a server would listen beyond this machine."""
+    if host in LOCAL:
+        return None
+    return (f"WARNING: listening on {host}: anyone who can reach this host can drive the simulator "
+            "(there is no authentication). Use the default 127.0.0.1 unless you mean it.")
+
+
 def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, scenario: str = "nail",
           force_control: str = "PD", open_browser: bool = False) -> int:
     core.get_scenario(scenario)
-    if host not in LOCAL:
-        print(f"WARNING: listening on {host}: anyone who can reach this host can drive the simulator "
-              "(there is no authentication). Use the default 127.0.0.1 unless you mean it.")
+    warning = host_warning(host)
+    if warning:
+        print(warning, flush=True)
     print(f"yanksim: compiling the kernel ... {warm_up():.1f} s", flush=True)
     runner, viewer, app = build(scenario, force_control, host, viser_port)
     url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"

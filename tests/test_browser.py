@@ -152,3 +152,42 @@ def test_an_api_change_shows_in_the_gui(server, page):
     while not box.is_checked() and time.monotonic() - t < 5:
         time.sleep(0.05)
     assert box.is_checked()
+
+
+def _drag_plan(frame, page, dx_world):
+    fb = page.locator("iframe").bounding_box()
+    hx, hy = frame.evaluate(PROJECT_JS, ["/master/handle", 0.0])
+    tx, ty = frame.evaluate(PROJECT_JS, ["/master/handle", dx_world])
+    return fb["x"] + hx, fb["y"] + hy, tx - hx, ty - hy
+
+
+def test_two_clients_dragging_at_once_the_latest_update_wins(server, browser, page):
+    pg_a, frame_a = page
+    server.client.put("/api/scenario", json={"name": "free"})
+    time.sleep(0.5)
+    pg_b = browser.new_page(viewport={"width": 1400, "height": 900})
+    try:
+        pg_b.goto(server.url + "/")
+        frame_b = viser_frame(pg_b)
+        time.sleep(1.0)
+        ax, ay, adx, ady = _drag_plan(frame_a, pg_a, 0.1)  # A: 10 mm forward
+        bx, by, bdx, bdy = _drag_plan(frame_b, pg_b, 0.4)  # B: 40 mm forward
+        pg_a.mouse.move(ax, ay)
+        pg_a.mouse.down()
+        pg_b.mouse.move(bx, by)
+        pg_b.mouse.down()
+        seen_a = []
+        for k in range(1, 16):
+            pg_a.mouse.move(ax + adx * k / 15, ay + ady * k / 15)
+            time.sleep(0.06)
+            seen_a.append(state(server)["target"])
+            pg_b.mouse.move(bx + bdx * k / 15, by + bdy * k / 15)
+            time.sleep(0.06)
+        time.sleep(0.5)
+        final = state(server)["target"]
+        pg_a.mouse.up()
+        pg_b.mouse.up()
+        assert final == pytest.approx(0.04, abs=0.006)  # B moved last: B's hand it is
+        assert any(0.002 < v < 0.02 for v in seen_a)  # A was heard too, while it moved
+    finally:
+        pg_b.close()

@@ -1,0 +1,47 @@
+"""Local by default, bounded inputs, no file paths, no CORS."""
+
+from app.api import MAX_BODY_BYTES
+from app.server import host_warning
+
+
+def test_only_other_hosts_warn():
+    assert host_warning("127.0.0.1") is None and host_warning("localhost") is None
+    w = host_warning("0.0.0.0")
+    assert w and "WARNING" in w and "0.0.0.0" in w and "127.0.0.1" in w
+
+
+def test_cli_defaults_are_localhost():
+    from app.cli import build_parser
+
+    a = build_parser().parse_args(["serve"])
+    assert a.host == "127.0.0.1" and a.port == 8000 and a.viser_port == 8080
+
+
+def test_oversized_bodies_are_refused_unread(server):
+    big = '{"y1": 3000, "pad": "' + "x" * (MAX_BODY_BYTES + 10) + '"}'
+    r = server.client.patch("/api/params", content=big, headers={"content-type": "application/json"})
+    assert r.status_code == 413
+    assert server.client.get("/api/params").json()["params"]["controller.y1"] == 3000
+
+
+def test_no_cors_opening(server):
+    r = server.client.get("/api/state", headers={"Origin": "http://evil.example"})
+    assert "access-control-allow-origin" not in {k.lower() for k in r.headers}
+    pre = server.client.options("/api/params", headers={
+        "Origin": "http://evil.example", "Access-Control-Request-Method": "PATCH"})
+    assert "access-control-allow-origin" not in {k.lower() for k in pre.headers}
+
+
+def test_no_endpoint_takes_a_path(server):
+    for p in ("/static/../../etc/passwd", "/static/..%2f..%2fpyproject.toml", "/static/pyproject.toml"):
+        r = server.client.get(p)
+        assert r.status_code == 404
+    spec = server.client.get("/openapi.json").json()
+    for path, ops in spec["paths"].items():
+        for op in ops.values():
+            for prm in op.get("parameters", []):
+                assert prm["name"] not in ("path", "file", "filename", "dir")
+
+
+def test_recordings_are_bounded(server):
+    assert server.client.get("/api/recording", params={"seconds": 31}).status_code == 422
