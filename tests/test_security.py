@@ -37,7 +37,7 @@ def test_no_endpoint_takes_a_path(server):
         r = server.client.get(p)
         assert r.status_code == 404
     spec = server.client.get("/openapi.json").json()
-    for path, ops in spec["paths"].items():
+    for ops in spec["paths"].values():
         for op in ops.values():
             for prm in op.get("parameters", []):
                 assert prm["name"] not in ("path", "file", "filename", "dir")
