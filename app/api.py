@@ -101,7 +101,10 @@ class State(BaseModel):
     speed: float
     rt_factor: float | None = Field(description="simulated seconds per wall second, last 2 s")
     drift_s: float | None = Field(description="simulated minus owed time [s]")
-    late_chunks: int
+    late_chunks: int = Field(description="runner wake-ups more than 50 ms after the previous")
+    max_gap_s: float | None = Field(description="longest gap between runner wake-ups [s]")
+    max_gap_60s_s: float | None = Field(description="longest gap between wake-ups, last 60 s [s]")
+    errors: int = Field(description="exceptions caught in the runner (logged, state restored)")
     compare: bool
     fault: str = Field(description="last divergence-guard report, empty if none")
 

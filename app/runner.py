@@ -13,6 +13,7 @@ hand input, so P and PD can be watched side by side.
 
 from __future__ import annotations
 
+import collections
 import logging
 import math
 import threading
@@ -46,6 +47,11 @@ class RunStats:
     faults: int = 0
     errors: int = 0
     dropped_s: float = 0.0  # wall time given up after stalls longer than one chunk
+    gap_log: collections.deque = field(default_factory=lambda: collections.deque(maxlen=4096))
+
+    def max_gap_since(self, t0: float) -> float:
+        """Longest gap between wake-ups seen after clock time t0 (gaps > 10 ms are logged)."""
+        return max((g for t, g in self.gap_log if t >= t0), default=0.0)
     window: list = field(default_factory=list)
 
 
@@ -218,7 +224,9 @@ class Runner:
             s.update(force_control=self.sim.force_control, scenario=self.sim.scenario.name,
                      operator=self.sim.operator, paused=self.paused, speed=self.speed,
                      rt_factor=self.stats.rt_factor, drift_s=self.stats.drift_s,
-                     late_chunks=self.stats.late_chunks, fault=self.fault,
+                     late_chunks=self.stats.late_chunks, max_gap_s=self.stats.max_gap_s,
+                     max_gap_60s_s=self.stats.max_gap_since(self.clock() - 60.0),
+                     errors=self.stats.errors, fault=self.fault,
                      compare=self.twin is not None)
             if self.twin is not None:
                 s["twin"] = self.twin.state
@@ -243,6 +251,8 @@ class Runner:
         if self._last_wake is not None:
             gap = now - self._last_wake
             st.max_gap_s = max(st.max_gap_s, gap)
+            if gap > 0.01:
+                st.gap_log.append((now, gap))
             if gap > self.late_threshold_s:
                 st.late_chunks += 1
         self._last_wake = now
