@@ -255,6 +255,7 @@ class Runner:
                 st.gap_log.append((now, gap))
             if gap > self.late_threshold_s:
                 st.late_chunks += 1
+                log.warning("late chunk: %.0f ms since the previous wake-up (caught up)", 1e3 * gap)
         self._last_wake = now
         done = 0
         with self.lock:
@@ -330,9 +331,21 @@ class Runner:
             return
         self._stop.clear()
         with self.lock:
+            self._warm()
             self._rebase()
         self._thread = threading.Thread(target=self._loop, name="yanksim-runner", daemon=True)
         self._thread.start()
+
+    def _warm(self) -> None:
+        """One chunk through every path, then put the state back: first calls pay for
+        lazy set-up (tens of ms) that would otherwise count as a late chunk."""
+        snap = self.sim.snapshot()
+        self._advance(10)
+        self.sim.restore(snap)
+        self.ring.clear()
+        self.twin_ring.clear()
+        self.stats.steps = 0
+        self._last_wake = None
 
     def _loop(self) -> None:
         while not self._stop.is_set():

@@ -8,7 +8,9 @@ and SIGTERM (which uvicorn turns into a graceful exit) stop everything.
 from __future__ import annotations
 
 import contextlib
+import gc
 import logging
+import sys
 import time
 import webbrowser
 
@@ -39,6 +41,18 @@ def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
+        # The first request would import anyio's thread-pool backend and streams, holding
+        # the GIL for ~60 ms: do it now, before the runner has a deadline to keep.
+        import anyio.streams.memory  # noqa: F401
+        import anyio.streams.stapled  # noqa: F401
+        import anyio.to_thread
+
+        await anyio.to_thread.run_sync(lambda: None)
+        # A full (generation 2) garbage collection walks every object of the process:
+        # with numba, viser and FastAPI loaded that held the GIL for ~110 ms. Everything
+        # alive now lives as long as the server: freeze it out of the collector's sight.
+        gc.collect()
+        gc.freeze()
         runner.start()
         viewer.start()
         try:
@@ -62,6 +76,10 @@ def host_warning(host: str) -> str | None:
 def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, scenario: str = "nail",
           force_control: str = "PD", open_browser: bool = False) -> int:
     core.get_scenario(scenario)
+    # The runner's wake-up needs the GIL; hand it over every 1 ms instead of 5 ms so a
+    # burst of Python work elsewhere (a client connecting) cannot hold the runner back.
+    sys.setswitchinterval(0.001)
+    logging.basicConfig(level=logging.WARNING, format="%(asctime)s %(name)s: %(message)s")
     warning = host_warning(host)
     if warning:
         print(warning, flush=True)

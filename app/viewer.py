@@ -28,9 +28,30 @@ log = logging.getLogger("yanksim.viewer")
 I_FENV = CHANNELS.index("f_env")
 
 
+def warm_viser() -> int:
+    """Evaluate the type hints of every viser message class now. viser does it lazily on
+    the first message of each type, which holds the GIL for tens of ms when the first
+    browser connects: long enough to make the runner late. Returns the classes warmed."""
+    import dataclasses
+
+    import viser._messages as messages
+    from viser.infra import _messages as infra
+
+    n = 0
+    for obj in vars(messages).values():
+        if isinstance(obj, type) and dataclasses.is_dataclass(obj):
+            try:
+                infra.get_type_hints_cached(obj)
+                n += 1
+            except Exception:  # a private helper of a pinned version: never fatal
+                pass
+    return n
+
+
 class Viewer:
     def __init__(self, runner: Runner, host: str = "127.0.0.1", port: int = 8080, fps: float = 25.0):
         self.runner = runner
+        warm_viser()
         with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: we print one URL
             self.server = viser.ViserServer(host=host, port=port, label="yanksim", verbose=False)
         self.port = self.server.get_port()

@@ -1,7 +1,8 @@
 """Performance figures of a run, with the normalisation of each percentage stated.
 
 - settling_time: time after ``t0`` from which y stays within +-band*|final - y(t0)|
-  of its final value (``final`` defaults to the mean of the last 10 % of the run).
+  of its final value (``final`` defaults to the mean of the last 10 % of the run; if
+  y(t0) = final, the band is relative to the largest excursion instead).
 - steady_state_error_pct: 100 |mean(y + ref_sign*ref)| / |mean(ref)| over the last
   ``window`` fraction of the run: the residual of action = reaction when y = f_s and
   ref = f_m (e_f = f_m + f_s), relative to the force applied.
@@ -37,7 +38,9 @@ def settling_time(t, y, band: float = 0.05, final: float | None = None, t0: floa
     if len(y) == 0:
         return float("nan")
     yf = _final(y, final)
-    scale = abs(yf - y[0]) if abs(yf - y[0]) > 0 else abs(yf)
+    # the band is relative to the step taken; a signal that starts at its final value
+    # (e.g. an error that returns to 0) is judged against its largest excursion
+    scale = abs(yf - y[0]) or abs(yf) or float(np.max(np.abs(y - yf)))
     tol = band * scale
     outside = np.nonzero(np.abs(y - yf) > tol)[0]
     if len(outside) == 0:

@@ -191,3 +191,17 @@ def test_two_clients_dragging_at_once_the_latest_update_wins(server, browser, pa
         assert any(0.002 < v < 0.02 for v in seen_a)  # A was heard too, while it moved
     finally:
         pg_b.close()
+
+
+def test_a_refused_slider_value_notifies_and_changes_nothing(server, page):
+    pg, frame = page
+    before = server.client.get("/api/params").json()["params"]
+    # log10 beta = -6 makes gamma = 2e-6 break eq. 42 (gamma < 4 alpha beta / (2 - alpha))
+    slider = frame.get_by_role("slider").nth(7)
+    slider.focus()
+    slider.press("Home")
+    note = frame.get_by_text("must satisfy 0 < gamma", exact=False).first
+    note.wait_for(timeout=10_000)
+    assert "gamma" in note.inner_text()
+    time.sleep(0.5)
+    assert server.client.get("/api/params").json()["params"] == before

@@ -14,6 +14,15 @@ def test_settling_time_of_a_first_order_step():
     assert metrics.settling_time(t, y, band=0.02, final=1.0) == pytest.approx(tau * np.log(50), abs=2e-4)
 
 
+def test_settling_time_of_an_excursion_that_returns_to_zero():
+    t = np.arange(0, 3, 1e-4)
+    y = t * np.exp(-t / 0.1)  # starts and ends at 0, peak 0.1/e at t = 0.1
+    ts = metrics.settling_time(t, y, band=0.05, final=0.0)
+    # inside 5 % of the peak from then on
+    assert np.all(np.abs(y[t >= ts]) <= 0.05 * y.max() + 1e-15)
+    assert np.abs(y[t >= ts - 1e-3]).max() > 0.05 * y.max()
+
+
 def test_overshoot_of_a_second_order_step():
     t = np.arange(0, 5, 1e-4)
     z, wn = 0.3, 10.0
