@@ -109,20 +109,31 @@ class State(BaseModel):
     fault: str = Field(description="last divergence-guard report, empty if none")
 
 
+_JSON_BOUND = {"gt": "exclusiveMinimum", "ge": "minimum", "lt": "exclusiveMaximum", "le": "maximum"}
+
+
 def _param_model() -> type[BaseModel]:
-    """A PATCH body with every parameter name optional (dotted or short), extra forbidden."""
+    """A PATCH body with every parameter name optional (dotted or short), extra forbidden,
+    each with the single-field rule core.params declares (cross-field rules, such as eqs.
+    41-42 or the sub-step resolution, are checked by SimParams and answered with a 422)."""
     flat = core.SimParams().flat()
     fields = {}
     for name in parameter_names():
-        default = 0.5 if name == "eta" else flat[core.params.resolve_name(name)]
-        if isinstance(default, str):
-            typ = str
+        path = "controller.eta" if name == "eta" else core.params.resolve_name(name)
+        default = 0.5 if name == "eta" else flat[path]
+        rule = {"gt": 0.0} if name == "eta" else core.params.constraints(path)
+        if "choices" in rule:
+            typ, rule = Literal[rule["choices"]], {}  # type: ignore[valid-type]
         elif isinstance(default, int) and not isinstance(default, bool):
             typ = int
+        elif isinstance(default, str):
+            typ = str
         else:
             typ = float
+        # published, not enforced here: SimParams answers with the rule and its equation
+        schema = {_JSON_BOUND[k]: v for k, v in rule.items()}
         py = name.replace(".", "__")
-        fields[py] = (typ | None, Field(default=None, alias=name))
+        fields[py] = (typ | None, Field(default=None, alias=name, json_schema_extra=schema or None))
     return create_model("ParamsPatch", __config__=ConfigDict(extra="forbid", populate_by_name=False),
                         **fields)
 

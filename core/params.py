@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field, fields, replace
+from typing import ClassVar
 
 FORCE_CONTROL_MODES = ("P", "PD")
 YANK_SOURCES = ("abg", "euler_lp")
@@ -53,8 +54,37 @@ def _below_nyquist(obj, name: str, period_s: float) -> None:
 CONTROL_PERIOD_S = 1e-4  # T = 100 us: the paper's 10 kHz dSPACE loop
 
 
+class _Rules:
+    """Single-field rules, declared per class and applied on construction; the API reads
+    the same declarations (:func:`constraints`) to publish them in its OpenAPI schema.
+
+    RULES maps a rule to field names: "finite" (any real number), "positive" (> 0),
+    "nonneg" (>= 0), "nyquist" (> 0 and below pi/T). CHOICES maps a field to its
+    allowed strings. Cross-field rules live in each class's ``_check``.
+    """
+
+    RULES: ClassVar[dict[str, tuple[str, ...]]] = {}
+    CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {}
+
+    def __post_init__(self):
+        r = self.RULES
+        for n in r.get("finite", ()):
+            _num(self, n)
+        _positive(self, *r.get("positive", ()), *r.get("nyquist", ()))
+        _nonneg(self, *r.get("nonneg", ()))
+        for n in r.get("nyquist", ()):
+            _below_nyquist(self, n, CONTROL_PERIOD_S)
+        for n, allowed in self.CHOICES.items():
+            if getattr(self, n) not in allowed:
+                raise ValueError(f"{n}={getattr(self, n)!r}: must be one of {allowed}")
+        self._check()
+
+    def _check(self) -> None:
+        pass
+
+
 @dataclass(frozen=True)
-class PlantParams:
+class PlantParams(_Rules):
     """One linear motor (eqs. 1-6): true values and the nominal ones the observers use.
 
     mass_kg, force_constant_NpA: true m and k_t (eqs. 3-4); ``*_n`` are the nominal
@@ -83,22 +113,21 @@ class PlantParams:
     stop_stiffness_Npm: float = 1e5
     stop_damping_Nspm: float = 50.0
 
-    def __post_init__(self):
-        _positive(self, "mass_kg", "mass_n_kg", "force_constant_NpA",
-                  "force_constant_n_NpA", "force_limit_N", "encoder_m",
-                  "velocity_cutoff_radps", "stop_stiffness_Npm")
-        _nonneg(self, "viscous_Nspm", "viscous_n_Nspm", "coulomb_N", "coulomb_n_N",
-                "stop_damping_Nspm")
-        _num(self, "gravity_mps2")
-        _num(self, "x_min_m")
-        _num(self, "x_max_m")
-        _below_nyquist(self, "velocity_cutoff_radps", CONTROL_PERIOD_S)
+    RULES: ClassVar = {
+        "positive": ("mass_kg", "mass_n_kg", "force_constant_NpA", "force_constant_n_NpA",
+                     "force_limit_N", "encoder_m", "stop_stiffness_Npm"),
+        "nonneg": ("viscous_Nspm", "viscous_n_Nspm", "coulomb_N", "coulomb_n_N", "stop_damping_Nspm"),
+        "finite": ("gravity_mps2", "x_min_m", "x_max_m"),
+        "nyquist": ("velocity_cutoff_radps",),
+    }
+
+    def _check(self):
         if self.x_min_m >= self.x_max_m:
             raise ValueError(f"x_min_m={self.x_min_m!r}: must be < x_max_m={self.x_max_m!r}")
 
 
 @dataclass(frozen=True)
-class ObserverParams:
+class ObserverParams(_Rules):
     """Cut-offs of the disturbance observer (eqs. 5-8) and reaction force observer (eq. 9).
 
     1000 rad/s (159 Hz) is a usual DOB bandwidth at 10 kHz; the paper does not give it.
@@ -107,14 +136,11 @@ class ObserverParams:
     g_dis_radps: float = 1000.0
     g_reac_radps: float = 1000.0
 
-    def __post_init__(self):
-        _positive(self, "g_dis_radps", "g_reac_radps")
-        _below_nyquist(self, "g_dis_radps", CONTROL_PERIOD_S)
-        _below_nyquist(self, "g_reac_radps", CONTROL_PERIOD_S)
+    RULES: ClassVar = {"nyquist": ("g_dis_radps", "g_reac_radps")}
 
 
 @dataclass(frozen=True)
-class FilterParams:
+class FilterParams(_Rules):
     """Yank filter: alpha-beta-gamma (eqs. 34-39, Table I) or the paper's baseline.
 
     yank_source: "abg" (the paper's proposal) or "euler_lp" (backward Euler followed by
@@ -129,20 +155,19 @@ class FilterParams:
     lp_cutoff_radps: float = 1000.0
     yank_source: str = "abg"
 
-    def __post_init__(self):
+    RULES: ClassVar = {"finite": ("alpha", "beta", "gamma"), "nyquist": ("lp_cutoff_radps",)}
+    CHOICES: ClassVar = {"yank_source": YANK_SOURCES}
+    # outer limits of eqs. (40)-(42) for schemas; the exact bounds depend on alpha, beta
+    OUTER: ClassVar = {"alpha": {"gt": 0.0, "lt": 2.0}, "beta": {"gt": 0.0, "lt": 4.0}, "gamma": {"gt": 0.0}}
+
+    def _check(self):
         from .filters import check_alpha_beta_gamma
 
-        for n in ("alpha", "beta", "gamma"):
-            _num(self, n)
         check_alpha_beta_gamma(self.alpha, self.beta, self.gamma)
-        _positive(self, "lp_cutoff_radps")
-        _below_nyquist(self, "lp_cutoff_radps", CONTROL_PERIOD_S)
-        if self.yank_source not in YANK_SOURCES:
-            raise ValueError(f"yank_source={self.yank_source!r}: must be one of {YANK_SOURCES}")
 
 
 @dataclass(frozen=True)
-class ControllerParams:
+class ControllerParams(_Rules):
     """Bilateral controller, eqs. (31)-(33), Table I gains.
 
     y1 [1/s^2], w1 [1/s]: position PD (eq. 27); y2 [1/s^2], w2 [1/s]: force PD (eq. 28).
@@ -163,13 +188,8 @@ class ControllerParams:
     k_em_n_Npm: float = 200.0
     force_control: str = "PD"
 
-    def __post_init__(self):
-        _positive(self, "y1", "w1", "y2", "k_es_n_Npm", "k_em_n_Npm")
-        _nonneg(self, "w2")
-        if self.force_control not in FORCE_CONTROL_MODES:
-            raise ValueError(
-                f"force_control={self.force_control!r}: must be one of {FORCE_CONTROL_MODES}"
-            )
+    RULES: ClassVar = {"positive": ("y1", "w1", "y2", "k_es_n_Npm", "k_em_n_Npm"), "nonneg": ("w2",)}
+    CHOICES: ClassVar = {"force_control": FORCE_CONTROL_MODES}
 
     @property
     def eta(self) -> float:
@@ -190,7 +210,7 @@ class ControllerParams:
 
 
 @dataclass(frozen=True)
-class OperatorParams:
+class OperatorParams(_Rules):
     """What acts on the master.
 
     constant_force_N: experiment 1's operator robot, pushing in +x.
@@ -215,22 +235,21 @@ class OperatorParams:
     hammer_duration_s: float = 5.0
     hammer_push_m: float = 0.07
 
-    def __post_init__(self):
-        _num(self, "constant_force_N")
-        _positive(self, "hand_stiffness_Npm", "hand_force_limit_N", "hand_target_tau_s",
-                  "hammer_stiffness_Npm", "hammer_period_s")
-        _nonneg(self, "hand_damping_Nspm", "hammer_duration_s")
-        for n in ("hammer_back_m", "hammer_strike_m", "hammer_push_m"):
-            _num(self, n)
+    RULES: ClassVar = {
+        "finite": ("constant_force_N", "hammer_back_m", "hammer_strike_m", "hammer_push_m"),
+        "positive": ("hand_stiffness_Npm", "hand_force_limit_N", "hand_target_tau_s",
+                     "hammer_stiffness_Npm", "hammer_period_s"),
+        "nonneg": ("hand_damping_Nspm", "hammer_duration_s"),
+    }
 
 
 @dataclass(frozen=True)
-class EnvironmentParams:
+class EnvironmentParams(_Rules):
     """What the slave meets.
 
     wall_*: experiment 1's steel block, a unilateral spring-damper at wall_m.
-    spring_*: a pure spring (eq. 11) from spring_m on, the environment the derivation
-    assumes; bilateral (it also pulls back), so eq. (12) holds exactly.
+    spring_*: a pure spring (eq. 11) from spring_m on, no damping: the environment the
+    derivation assumes, so eq. (12) holds exactly while in contact.
     nail_*: experiment 2's nail in wood at nail_m: the hammer face meets the nail head
     through a contact spring-damper; the nail advances into the wood only while the
     contact force exceeds R0 + R1 * depth, never springs back, and once driven home
@@ -250,12 +269,12 @@ class EnvironmentParams:
     nail_length_m: float = 0.008
     wood_stiffness_Npm: float = 5e5
 
-    def __post_init__(self):
-        for n in ("wall_m", "spring_m", "nail_m"):
-            _num(self, n)
-        _positive(self, "wall_stiffness_Npm", "spring_stiffness_Npm", "nail_stiffness_Npm",
-                  "nail_length_m", "wood_stiffness_Npm")
-        _nonneg(self, "wall_damping_Nspm", "nail_damping_Nspm", "nail_r0_N", "nail_r1_Npm")
+    RULES: ClassVar = {
+        "finite": ("wall_m", "spring_m", "nail_m"),
+        "positive": ("wall_stiffness_Npm", "spring_stiffness_Npm", "nail_stiffness_Npm",
+                     "nail_length_m", "wood_stiffness_Npm"),
+        "nonneg": ("wall_damping_Nspm", "nail_damping_Nspm", "nail_r0_N", "nail_r1_Npm"),
+    }
 
 
 @dataclass(frozen=True)
@@ -400,3 +419,21 @@ def resolve_name(name: str) -> str:
 def parameter_names() -> list[str]:
     """All names replace() accepts."""
     return sorted(set(_NAMES) | {"eta"})
+
+
+def constraints(path: str) -> dict:
+    """The single-field rule of a dotted parameter name, as JSON-schema-like bounds:
+    {"gt": 0}, {"ge": 0}, {"gt": 0, "lt": pi/T} or {"choices": (...)}; {} if none."""
+    if "." not in path:
+        return {"ge": 1, "le": 1000} if path == "substeps" else {}
+    group, name = path.split(".")
+    cls = type(getattr(SimParams(), group))
+    if name in getattr(cls, "OUTER", {}):
+        return dict(cls.OUTER[name])
+    for rule, names in cls.RULES.items():
+        if name in names:
+            return {"positive": {"gt": 0.0}, "nonneg": {"ge": 0.0}, "finite": {},
+                    "nyquist": {"gt": 0.0, "lt": math.pi / CONTROL_PERIOD_S}}[rule]
+    if name in cls.CHOICES:
+        return {"choices": cls.CHOICES[name]}
+    return {}
