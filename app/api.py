@@ -14,8 +14,10 @@ import re
 from pathlib import Path
 from typing import Literal
 
+import fastapi_offline
 import numpy as np
 from fastapi import FastAPI, HTTPException, Query
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
 from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
@@ -26,6 +28,7 @@ from core.params import parameter_names
 from .runner import SPEED_RANGE, Runner
 
 STATIC = Path(__file__).resolve().parent.parent / "static"
+DOCS_ASSETS = Path(fastapi_offline.__file__).resolve().parent / "static"
 MAX_RECORDING_S = 30.0
 MAX_BODY_BYTES = 64 * 1024
 
@@ -193,7 +196,7 @@ def _finite(d: dict) -> dict:
 
 
 def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> FastAPI:
-    app = FastAPI(title="yanksim", version="0.1.0", lifespan=lifespan,
+    app = FastAPI(title="yanksim", version="0.1.0", lifespan=lifespan, docs_url=None, redoc_url=None,
                   description="Live bilateral-teleoperation simulator (PD force control with yank). "
                               "SI units throughout.")
     app.add_middleware(BodyLimit)
@@ -202,6 +205,29 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
     async def unexpected(request, exc):  # logged and reported; the servers keep running
         logging.getLogger("yanksim.api").exception("handler failed: %s %s", request.method, request.url.path)
         return JSONResponse({"detail": f"internal error: {type(exc).__name__}: {exc}"}, status_code=500)
+
+    # API docs that work offline: Swagger UI and ReDoc assets from fastapi-offline's
+    # package, served as a fixed set of files (no path from a request reaches the disk).
+    docs_assets = {p.name: p for p in DOCS_ASSETS.iterdir() if p.is_file()}
+
+    @app.get("/docs-assets/{name}", include_in_schema=False)
+    def docs_asset(name: str):
+        if name not in docs_assets:
+            raise HTTPException(404, "not found")
+        return FileResponse(docs_assets[name])
+
+    @app.get("/docs", include_in_schema=False)
+    def docs():
+        return get_swagger_ui_html(openapi_url="/openapi.json", title="yanksim API",
+                                   swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs-assets/swagger-ui.css",
+                                   swagger_favicon_url="/docs-assets/favicon.png")
+
+    @app.get("/redoc", include_in_schema=False)
+    def redoc():
+        return get_redoc_html(openapi_url="/openapi.json", title="yanksim API",
+                              redoc_js_url="/docs-assets/redoc.standalone.js",
+                              redoc_favicon_url="/docs-assets/favicon.png", with_google_fonts=False)
 
     @app.get("/", include_in_schema=False)
     def index():

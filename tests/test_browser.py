@@ -205,3 +205,13 @@ def test_a_refused_slider_value_notifies_and_changes_nothing(server, page):
     assert "gamma" in note.inner_text()
     time.sleep(0.5)
     assert server.client.get("/api/params").json()["params"] == before
+
+
+def test_the_api_docs_render_offline(server, browser):
+    pg = browser.new_page()
+    try:
+        pg.goto(server.url + "/docs")
+        pg.get_by_text("/api/params").first.wait_for(timeout=20_000)
+        assert pg.get_by_text("/api/force-control").count() >= 1
+    finally:
+        pg.close()

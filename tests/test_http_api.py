@@ -126,3 +126,13 @@ def test_compare_mode(server):
     assert c.put("/api/compare", json={"on": True}).status_code == 200
     assert c.get("/api/state").json()["compare"] is True
     assert c.put("/api/compare", json={"on": False}).status_code == 200
+
+
+def test_api_docs_work_offline(server):
+    page = server.client.get("/docs")
+    assert page.status_code == 200 and "/docs-assets/swagger-ui-bundle.js" in page.text
+    assert "cdn" not in page.text.lower()
+    js = server.client.get("/docs-assets/swagger-ui-bundle.js")
+    assert js.status_code == 200 and len(js.content) > 100_000
+    assert server.client.get("/redoc").status_code == 200
+    assert server.client.get("/docs-assets/../core/params.py").status_code == 404
