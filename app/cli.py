@@ -1,4 +1,6 @@
-"""The ``yanksim`` command line: headless runs, benchmarks (and, with the app, serve)."""
+"""yanksim: a 10 kHz bilateral-teleoperation simulator (PD force control with yank).
+
+`yanksim` alone starts the live web simulator; the other commands run headless."""
 
 from __future__ import annotations
 
@@ -100,7 +102,8 @@ def _serve_args(p) -> None:
 def build_parser() -> argparse.ArgumentParser:
     import core
 
-    p = argparse.ArgumentParser(prog="yanksim", description=__doc__)
+    p = argparse.ArgumentParser(prog="yanksim", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="cmd")
     sv = sub.add_parser("serve", help="the live web simulator (the default)")
     _serve_args(sv)
