@@ -64,7 +64,15 @@ SLIDERS = (
                lambda p: p.observers.g_reac_radps),
     SliderSpec("hand stiffness [N/m]", "hand_stiffness_Npm", 20, 2000, 10,
                lambda p: p.operator.hand_stiffness_Npm),
+    SliderSpec("log10 wall stiffness [N/m]", "wall_stiffness_Npm", 1, 6, 0.1,
+               lambda p: p.environment.wall_stiffness_Npm, log10=True,
+               hint="the wall scenario's steel is 1e5 N/m; PD helps most on softer walls"),
 )
+
+# Yank-filter bandwidth presets: Table I's beta, gamma scaled by s and s^2 (the filter's
+# poles scale by s). Table I's rate estimate is 2.3 Hz wide; see `yanksim reproduce`.
+FILTER_PRESETS = {f"Table I x{k} ({2.3 * k:.0f} Hz)" if k > 1 else "Table I (2.3 Hz)": k
+                  for k in (1, 3, 10, 30)}
 
 
 def _to_slider(spec: SliderSpec, value: float) -> float:
@@ -107,6 +115,8 @@ class Panel:
                 h = gui.add_slider(spec.label, spec.lo, spec.hi, spec.step,
                                    _to_slider(spec, spec.get(runner.sim.params)), hint=spec.hint or None)
                 self.sliders[spec.name] = (spec, h)
+            self.preset = gui.add_dropdown("Yank filter bandwidth", (*FILTER_PRESETS, "custom"),
+                                           initial_value=self._preset_name(runner.sim.params))
             self.derived = gui.add_markdown("")
         with gui.add_folder("Record"):
             self.rec_seconds = gui.add_slider("Seconds to export", 1.0, 30.0, 1.0, 10.0)
@@ -228,9 +238,23 @@ class Panel:
         self.speed.on_update(user(lambda e: r.set_run(speed=float(self.speed.value))))
         self.compare.on_update(user(lambda e: r.set_compare(self.compare.value)))
         self.export.on_click(user(self._export))
+        self.preset.on_update(user(self._apply_preset))
         for name, (spec, h) in self.sliders.items():
             h.on_update(user(lambda e, n=name, sp=spec, hh=h:
                              r.set_params(**{n: _from_slider(sp, hh.value)})))
+
+    @staticmethod
+    def _preset_name(p: core.SimParams) -> str:
+        for name, k in FILTER_PRESETS.items():
+            if math.isclose(p.filter.beta, 5e-4 * k, rel_tol=1e-6) and \
+                    math.isclose(p.filter.gamma, 2e-6 * k * k, rel_tol=1e-6):
+                return name
+        return "custom"
+
+    def _apply_preset(self, event) -> None:
+        k = FILTER_PRESETS.get(self.preset.value)
+        if k is not None:
+            self.runner.set_params(alpha=0.5, beta=5e-4 * k, gamma=2e-6 * k * k)
 
     def _export(self, event) -> None:
         data = self.runner.recording(float(self.rec_seconds.value))
@@ -249,6 +273,7 @@ class Panel:
         want = [(self.pd, r.sim.force_control == "PD"), (self.pause, r.paused), (self.speed, r.speed),
                 (self.scenario, r.sim.scenario.name), (self.compare, r.twin is not None)]
         want += [(h, _to_slider(spec, spec.get(p))) for spec, h in self.sliders.values()]
+        want.append((self.preset, self._preset_name(p)))
         for h, v in want:
             if h.value != v:
                 h.value = v

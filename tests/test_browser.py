@@ -215,3 +215,17 @@ def test_the_api_docs_render_offline(server, browser):
         assert pg.get_by_text("/api/force-control").count() >= 1
     finally:
         pg.close()
+
+
+def test_a_filter_preset_scales_beta_and_gamma(server, page):
+    pg, frame = page
+    frame.get_by_label("Yank filter bandwidth").click()
+    frame.get_by_role("option", name="Table I x10 (23 Hz)").click()
+    t = time.monotonic()
+    while time.monotonic() - t < 5:
+        f = server.client.get("/api/params").json()["params"]
+        if f["filter.beta"] != 0.0005:
+            break
+        time.sleep(0.05)
+    assert f["filter.beta"] == pytest.approx(0.005) and f["filter.gamma"] == pytest.approx(2e-4)
+    server.client.patch("/api/params", json={"beta": 0.0005, "gamma": 0.000002})
