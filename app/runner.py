@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import core
-from core.layout import CHANNELS, N_CHANNELS
+from core.layout import N_CHANNELS
 
 from .ring import Ring
 
@@ -288,7 +288,6 @@ class Runner:
 
     def _advance(self, n: int) -> int:
         self._safe = self.sim.snapshot()
-        twin_safe = self.twin.snapshot() if self.twin is not None else None
         res = self.sim.step(n)
         self.ring.append(res.array())
         if self.twin is not None:
@@ -296,10 +295,10 @@ class Runner:
         self.stats.steps += n
         bad = self.sim.fault or (self.twin.fault if self.twin is not None else "")
         if bad:
-            self._recover(bad, twin_safe)
+            self._recover(bad)
         return n
 
-    def _recover(self, reason: str, twin_safe) -> None:
+    def _recover(self, reason: str) -> None:
         """The divergence guard fired: back to the scenario's start, keep running."""
         self.stats.faults += 1
         self.fault = f"{reason} at t = {self.sim.t:.4f} s: reset to the scenario start"
@@ -371,4 +370,4 @@ def _other(mode: str) -> str:
     return "P" if mode == "PD" else "PD"
 
 
-__all__ = ["Runner", "RunStats", "CHANNELS", "SPEED_RANGE"]
+__all__ = ["Runner", "RunStats", "SPEED_RANGE"]
