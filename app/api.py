@@ -7,7 +7,6 @@ whose detail names the field and the rule, and changes nothing.
 
 from __future__ import annotations
 
-import io
 import logging
 import math
 import re
@@ -24,6 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, create_model
 import core
 from core.layout import CHANNELS
 from core.params import parameter_names
+from core.simulation import samples_csv
 
 from .runner import SPEED_RANGE, Runner
 
@@ -318,9 +318,7 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
         if format == "json":
             series = {c: np.nan_to_num(data[i]).tolist() for i, c in enumerate(CHANNELS)}
             return JSONResponse({"channels": list(CHANNELS), "samples": data.shape[1], "data": series})
-        buf = io.StringIO()
-        np.savetxt(buf, data.T, delimiter=",", header=",".join(CHANNELS), comments="", fmt="%.9g")
-        return PlainTextResponse(buf.getvalue(), media_type="text/csv",
+        return PlainTextResponse(samples_csv(data), media_type="text/csv",
                                  headers={"Content-Disposition": 'attachment; filename="yanksim.csv"'})
 
     return app

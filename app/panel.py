@@ -10,7 +10,6 @@ which the callbacks ignore.
 
 from __future__ import annotations
 
-import io
 import logging
 import math
 from collections.abc import Callable
@@ -22,6 +21,7 @@ import viser.uplot as uplot
 
 import core
 from core.layout import CHANNELS
+from core.simulation import samples_csv
 
 from .ring import minmax_envelope
 from .runner import Runner
@@ -258,9 +258,7 @@ class Panel:
 
     def _export(self, event) -> None:
         data = self.runner.recording(float(self.rec_seconds.value))
-        buf = io.StringIO()
-        np.savetxt(buf, data.T, delimiter=",", header=",".join(CHANNELS), comments="", fmt="%.9g")
-        event.client.send_file_download("yanksim.csv", buf.getvalue().encode())
+        event.client.send_file_download("yanksim.csv", samples_csv(data).encode())
 
     # -- pull state into the controls ----------------------------------------------------
     def sync(self, force: bool = False) -> None:

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 from dataclasses import dataclass
@@ -33,6 +34,14 @@ from .layout import (
 from .params import FORCE_CONTROL_MODES, SimParams
 from .plant import encoder
 from .scenarios import Scenario, get_scenario
+
+
+def samples_csv(data: np.ndarray, comment: str = "") -> str:
+    """Channels x samples (core.layout.CHANNELS order) as CSV text with a header line."""
+    buf = io.StringIO()
+    header = (f"# {comment}\n" if comment else "") + ",".join(CHANNELS)
+    np.savetxt(buf, data.T, delimiter=",", header=header, comments="", fmt="%.9g")
+    return buf.getvalue()
 
 
 @dataclass
@@ -74,8 +83,9 @@ class Result:
         return len(self.t)
 
     def to_csv(self, path) -> None:
-        header = f"# scenario={self.scenario} force_control={self.force_control}\n" + ",".join(CHANNELS)
-        np.savetxt(path, self.array().T, delimiter=",", header=header, comments="", fmt="%.9g")
+        text = samples_csv(self.array(), f"scenario={self.scenario} force_control={self.force_control}")
+        with open(path, "w") as f:
+            f.write(text)
 
     def to_npz(self, path) -> None:
         meta = json.dumps({"scenario": self.scenario, "force_control": self.force_control,
