@@ -8,6 +8,7 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 """
 
 from . import controller, environments, filters, layout, metrics, observers, operators, plant
+from .layout import CHANNEL_DOC, CHANNELS
 from .params import (
     ControllerParams,
     EnvironmentParams,
@@ -22,6 +23,7 @@ from .simulation import Result, Simulation, simulate
 from .sweep import sweep
 
 __all__ = [
+    "CHANNELS", "CHANNEL_DOC",
     "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
     "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
     "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",

@@ -136,6 +136,11 @@ class Simulation:
         return self._params.controller.force_control
 
     @property
+    def steps(self) -> int:
+        """Control periods advanced since the last reset (the index of the next sample)."""
+        return int(self.S[S_STEP])
+
+    @property
     def t(self) -> float:
         """Time of the next sample [s]."""
         return self.S[S_STEP] * self._params.T_s
