@@ -21,7 +21,7 @@ from fastapi.responses import FileResponse, JSONResponse, PlainTextResponse
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 import core
-from core.layout import CHANNELS
+from core import CHANNELS
 from core.params import parameter_names
 from core.simulation import samples_csv
 
@@ -309,7 +309,7 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None) -> 
         return Ok()
 
     @app.get("/api/recording", response_class=PlainTextResponse, responses={200: {
-        "description": "full-rate samples, one column per channel (core.layout.CHANNELS)",
+        "description": "full-rate samples, one column per channel (core.CHANNELS)",
         "content": {"text/csv": {"schema": {"type": "string"}},
                     "application/json": {"schema": {"type": "object"}}}}})
     def recording(seconds: float = Query(5.0, gt=0, le=MAX_RECORDING_S, description="last N seconds"),

@@ -29,7 +29,7 @@ _CHILD_PY = """
 import time, numpy as np, core
 from core.kernel import advance
 sim = core.Simulation(core.SimParams(), "wall")
-out = np.zeros((len(core.layout.CHANNELS), {n}))
+out = core.records.new_samples({n})
 t = time.perf_counter(); advance(sim.S, sim.P, out, 0, {n}); dt = time.perf_counter() - t
 print({n} / dt)
 """
@@ -49,7 +49,7 @@ def kernel_rate(scenario: str, mode: str, steps: int = 200_000, repeats: int = 3
     from core.kernel import advance
 
     best = 0.0
-    out = np.zeros((len(core.layout.CHANNELS), steps))
+    out = core.records.new_samples(steps)
     for _ in range(repeats):
         sim = core.Simulation(core.SimParams().replace(force_control=mode), scenario, buffer=1)
         t = time.perf_counter()

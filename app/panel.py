@@ -20,7 +20,7 @@ import viser
 import viser.uplot as uplot
 
 import core
-from core.layout import CHANNELS
+from core import CHANNELS
 from core.simulation import samples_csv
 
 from .ring import minmax_envelope

@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import core
-from core.layout import N_CHANNELS
 
 from .ring import Ring
 
@@ -76,8 +75,8 @@ class Runner:
         self.period_s = period_s
         self.max_chunk_steps = int(max_chunk_s / p.T_s)
         self.late_threshold_s = late_threshold_s
-        self.ring = Ring(N_CHANNELS, int(record_seconds / p.T_s))
-        self.twin_ring = Ring(N_CHANNELS, int(record_seconds / p.T_s))
+        self.ring = Ring(len(core.CHANNELS), int(record_seconds / p.T_s))
+        self.twin_ring = Ring(len(core.CHANNELS), int(record_seconds / p.T_s))
         self.paused = False
         self.speed = 1.0
         self.stats = RunStats()
@@ -242,7 +241,7 @@ class Runner:
         return earned - (self.sim_steps_since_base())
 
     def sim_steps_since_base(self) -> int:
-        return int(self.sim.S[core.layout.S_STEP]) - self._base_steps
+        return self.sim.steps - self._base_steps
 
     def tick(self) -> int:
         """One wake-up: run the steps owed (at most one chunk). Returns steps run."""
@@ -319,7 +318,7 @@ class Runner:
 
     def _rebase(self) -> None:
         self._base_wall = self.clock()
-        self._base_steps = int(self.sim.S[core.layout.S_STEP])
+        self._base_steps = self.sim.steps
 
     def _sims(self):
         return [self.sim] + ([self.twin] if self.twin is not None else [])

@@ -113,7 +113,7 @@ class Scene:
 
     # -- per frame ---------------------------------------------------------------------
     def update(self, s: dict, now: float, impact: float, twin: dict | None, nail_m: float) -> None:
-        """Move everything to sample ``s`` (see core.layout.CHANNELS); ``impact`` is the
+        """Move everything to sample ``s`` (see core.CHANNELS); ``impact`` is the
         largest new contact force since the last frame (0 if none)."""
         xm, xs, xt = W * s["x_m"], W * s["x_s"], W * s["target"]
         if impact > 0.5:

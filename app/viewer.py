@@ -18,7 +18,7 @@ import time
 import numpy as np
 import viser
 
-from core.layout import CHANNELS
+from core import CHANNELS
 
 from .panel import Panel
 from .runner import Runner

@@ -7,8 +7,10 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 >>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
 """
 
-from . import controller, environments, filters, layout, metrics, observers, operators, plant
-from .layout import CHANNEL_DOC, CHANNELS
+from . import controller, environments, filters, guard, metrics, observers, operators, plant, records
+from .controller import FORCE_CONTROL_MODES
+from .environments import ENVIRONMENTS
+from .operators import OPERATORS
 from .params import (
     ControllerParams,
     EnvironmentParams,
@@ -18,14 +20,15 @@ from .params import (
     PlantParams,
     SimParams,
 )
+from .records import CHANNEL_DOC, CHANNELS
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
 from .sweep import sweep
 
 __all__ = [
-    "CHANNELS", "CHANNEL_DOC",
+    "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
     "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
     "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
     "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",
-    "layout", "metrics", "observers", "operators", "plant",
+    "guard", "metrics", "observers", "operators", "plant", "records",
 ]

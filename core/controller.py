@@ -18,6 +18,8 @@ import math
 
 from numba import njit
 
+FORCE_CONTROL_MODES = ("P", "PD")  # P: w2 = 0 in the same law
+
 
 @njit(cache=True, inline="always")
 def desired_accelerations(e_p, e_v, e_f, e_y, y1, w1, y2, w2, sigma1, sigma2, sigma3):

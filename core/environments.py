@@ -1,11 +1,11 @@
 """What the slave meets. Forces are load forces, positive against +x (eq. 9 sign).
 
-- free: nothing.
-- wall: unilateral spring-damper, f = max(0, k (x - x_w) + d v) for x > x_w
+- ``free``: nothing.
+- ``wall``: unilateral spring-damper, f = max(0, k (x - x_w) + d v) for x > x_w
   (experiment 1: steel, 1e5 N/m at 0.03 m).
-- spring: pure spring, f = k (x - x_e) for x > x_e (eq. 11, no damping): the
+- ``spring``: pure spring, f = k (x - x_e) for x > x_e (eq. 11, no damping): the
   environment the controller's derivation assumes.
-- nail: the hammer face meets the nail head at x_h = x_n + depth through a contact
+- ``nail``: the hammer face meets the nail head at x_h = x_n + depth through a contact
   spring-damper. The nail is massless and rigid-plastic: while the contact force
   exceeds the wood's resistance R0 + R1 depth it advances so that the two are equal,
   it never springs back, and once driven home (depth = nail length) the head is flush
@@ -16,12 +16,13 @@ from __future__ import annotations
 
 from numba import njit
 
-FREE, WALL, SPRING, NAIL = 0, 1, 2, 3
+ENVIRONMENTS = ("free", "wall", "spring", "nail")
+FREE, WALL, SPRING, NAIL = range(len(ENVIRONMENTS))
 
 
 @njit(cache=True, inline="always")
 def contact(pen, v, k, d):
-    """Unilateral spring-damper: never pulls."""
+    """Unilateral spring-damper of penetration ``pen``: never pulls."""
     if pen <= 0.0:
         return 0.0
     f = k * pen + d * v
@@ -30,7 +31,10 @@ def contact(pen, v, k, d):
 
 @njit(cache=True, inline="always")
 def nail_contact(x, v, depth, x_nail, k, d, r0, r1, length, k_wood):
-    """Contact force on the hammer and the new nail depth (never smaller)."""
+    """Contact force on the hammer face at x and the new nail depth (never smaller).
+
+    x_nail: where the head starts; k, d: the face-head contact; r0 + r1 depth: the
+    wood's resistance; length: the nail; k_wood: the wood once the nail is home."""
     if depth >= length:
         return contact(x - x_nail - length, v, k_wood, d), length
     f = contact(x - x_nail - depth, v, k, d)
@@ -45,13 +49,14 @@ def nail_contact(x, v, depth, x_nail, k, d, r0, r1, length, k_wood):
 
 
 @njit(cache=True, inline="always")
-def environment_force(kind, x, v, depth, x_w, k_w, d_w, x_e, k_e,
-                      x_n, k_n, d_n, r0, r1, length, k_wood):
-    """(force on the slave against +x, new nail depth) for environment ``kind``."""
+def environment_force(kind, x, v, depth, pe):
+    """(force on the slave against +x, new nail depth) for environment ``kind``;
+    ``pe`` is the environment parameter record (core.params.EnvironmentParams)."""
     if kind == WALL:
-        return contact(x - x_w, v, k_w, d_w), depth
+        return contact(x - pe.wall_m, v, pe.wall_stiffness_Npm, pe.wall_damping_Nspm), depth
     if kind == SPRING:
-        return contact(x - x_e, 0.0, k_e, 0.0), depth
+        return contact(x - pe.spring_m, 0.0, pe.spring_stiffness_Npm, 0.0), depth
     if kind == NAIL:
-        return nail_contact(x, v, depth, x_n, k_n, d_n, r0, r1, length, k_wood)
+        return nail_contact(x, v, depth, pe.nail_m, pe.nail_stiffness_Npm, pe.nail_damping_Nspm,
+                            pe.nail_r0_N, pe.nail_r1_Npm, pe.nail_length_m, pe.wood_stiffness_Npm)
     return 0.0, depth

@@ -22,6 +22,12 @@ import math
 import numpy as np
 from numba import njit
 
+from .plant import flush
+
+# Yank sources: the paper's alpha-beta-gamma filter, or its Fig. 2 baseline.
+YANK_SOURCES = ("abg", "euler_lp")
+ABG, EULER_LP = range(len(YANK_SOURCES))
+
 
 def check_alpha_beta_gamma(alpha: float, beta: float, gamma: float) -> None:
     """Raise ValueError naming the violated Jury bound, eqs. (40)-(42)."""
@@ -84,12 +90,21 @@ def euler_lp_step(prev, y1, y2, y3, meas, inv_T, a):
 
     Returns (meas, y1, y2, y3); y3 is the filtered derivative.
     """
-    g = 1e-30  # flushes subnormals left by a decaying lag (they cost ~100 cycles each)
     d = (meas - prev) * inv_T
-    y1 = (a * y1 + (1.0 - a) * d + g) - g
-    y2 = (a * y2 + (1.0 - a) * y1 + g) - g
-    y3 = (a * y3 + (1.0 - a) * y2 + g) - g
+    y1 = flush(a * y1 + (1.0 - a) * d)  # a decaying lag leaves subnormals: see plant.flush
+    y2 = flush(a * y2 + (1.0 - a) * y1)
+    y3 = flush(a * y3 + (1.0 - a) * y2)
     return meas, y1, y2, y3
+
+
+@njit(cache=True, inline="always")
+def yank_step(ps, T, inv_T, alpha, beta, gamma, a_lp, use_lp):
+    """Both differentiators of one plant's RFOB force ps.f; ps.yank takes the abg rate
+    (the paper's proposal) or, with use_lp, the Euler + low-pass baseline."""
+    ps.q, ps.qd, ps.qdd = abg_step(ps.q, ps.qd, ps.qdd, ps.f, T, alpha, beta, gamma)
+    ps.lp_prev, ps.lp1, ps.lp2, ps.lp3 = euler_lp_step(ps.lp_prev, ps.lp1, ps.lp2, ps.lp3, ps.f,
+                                                       inv_T, a_lp)
+    ps.yank = ps.lp3 if use_lp else ps.qd
 
 
 @njit(cache=True)

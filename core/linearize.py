@@ -22,69 +22,55 @@ from __future__ import annotations
 
 import numpy as np
 
+from .filters import EULER_LP
 from .kernel import advance
-from .layout import (
-    N_CHANNELS,
-    OPERATORS,
-    P_OP,
-    P_T,
-    P_YSRC,
-    S_FAULT,
-    S_STEP,
-    S_TARGET,
-    SM,
-    SS,
-    X_DOB,
-    X_ENC,
-    X_LP1,
-    X_LP2,
-    X_LP3,
-    X_LP_PREV,
-    X_Q,
-    X_QD,
-    X_QDD,
-    X_RFOB,
-    X_U,
-    X_V,
-    X_VEST,
-    X_X,
-)
+from .operators import HAMMER, HAND, ROBOT
+from .records import STATE, flat_index, new_samples
 
-_PLANT_MEMORY = (X_X, X_V, X_ENC, X_VEST, X_DOB, X_RFOB, X_U, X_Q, X_QD, X_QDD)
-_LP_MEMORY = (X_LP_PREV, X_LP1, X_LP2, X_LP3)
+_PLANT_MEMORY = ("x", "v", "x_enc", "v_est", "z_dob", "z_rfob", "u", "q", "qd", "qdd")
+_LP_MEMORY = ("lp_prev", "lp1", "lp2", "lp3")
+_ROBOT_MEMORY = ("x", "v", "x_enc", "v_est", "z_dob", "z_rfob", "u")
+MECHANICAL = tuple(f"{side}.{q}" for side in ("master", "slave") for q in ("x", "v"))
+
+
+def memory_fields(P) -> list[str]:
+    """Dotted names of the state fields that carry state from one period to the next
+    and feed back. The Euler + low-pass states are included only when they are the yank
+    source, the hand target's lag only when a hand is the operator, the operator
+    robot's plant only when it is the operator (otherwise they are decoupled)."""
+    p = P[0]
+    names = []
+    for side in ("master", "slave"):
+        names += [f"{side}.{q}" for q in _PLANT_MEMORY]
+        if p.filter.yank_source == EULER_LP:
+            names += [f"{side}.{q}" for q in _LP_MEMORY]
+    op = p.derived.operator
+    if op in (HAND, HAMMER, ROBOT):
+        names.append("target")
+    if op == ROBOT:
+        names += [f"robot.{q}" for q in _ROBOT_MEMORY]
+    return names
 
 
 def memory_indices(P) -> np.ndarray:
-    """Indices of S that carry state from one period to the next and feed back.
-
-    The Euler + low-pass states are included only when they are the yank source, the
-    hand target's lag only when a hand is the operator (otherwise they are decoupled).
-    """
-    idx = []
-    for base in (SM, SS):
-        idx += [base + i for i in _PLANT_MEMORY]
-        if P[P_YSRC] == 1.0:
-            idx += [base + i for i in _LP_MEMORY]
-    if int(P[P_OP]) in (OPERATORS["hand"], OPERATORS["hammer"]):
-        idx.append(S_TARGET)
-    return np.asarray(idx, dtype=np.int64)
+    """Float64 slots (core.records.flat_index) of :func:`memory_fields`."""
+    return np.asarray([flat_index(STATE, n) for n in memory_fields(P)], dtype=np.int64)
 
 
 def step_map(S, P, idx, x) -> np.ndarray:
     """F restricted to idx: S with S[idx] = x, advanced one period, read back at idx."""
-    s = np.array(S, dtype=np.float64)
-    s[idx] = x
-    s[S_STEP] = S[S_STEP]
-    s[S_FAULT] = 0.0
-    out = np.zeros((N_CHANNELS, 1))
-    advance(s, P, out, 0, 1)
-    return s[idx]
+    s = S.copy()
+    flat = s.view(np.ndarray).view(np.float64)
+    flat[idx] = x
+    s[0].fault = 0
+    advance(s, P, new_samples(1), 0, 1)
+    return flat[idx].copy()
 
 
 def jacobian(S, P, idx=None, rel_eps: float = 1e-6, abs_eps: float = 1e-8):
     """Central-difference Jacobian of :func:`step_map` at S; returns (J, idx)."""
     idx = memory_indices(P) if idx is None else np.asarray(idx, dtype=np.int64)
-    x0 = np.array(S, dtype=np.float64)[idx]
+    x0 = np.asarray(S).view(np.float64)[idx]
     J = np.empty((len(idx), len(idx)))
     for j in range(len(idx)):
         h = abs_eps + rel_eps * abs(x0[j])
@@ -98,21 +84,22 @@ def jacobian(S, P, idx=None, rel_eps: float = 1e-6, abs_eps: float = 1e-8):
 def equilibrium(S, P, idx=None, iters: int = 6, tol: float = 1e-13) -> np.ndarray:
     """Newton's method on F(x) = x from S (e.g. a settled simulation state)."""
     idx = memory_indices(P) if idx is None else np.asarray(idx, dtype=np.int64)
-    s = np.array(S, dtype=np.float64)
+    s = S.copy()
+    flat = s.view(np.ndarray).view(np.float64)
     for _ in range(iters):
-        x = s[idx]
+        x = flat[idx].copy()
         r = step_map(s, P, idx, x) - x
         if np.max(np.abs(r)) < tol:
             break
         J, _ = jacobian(s, P, idx)
-        s[idx] = x - np.linalg.solve(J - np.eye(len(idx)), r)
+        flat[idx] = x - np.linalg.solve(J - np.eye(len(idx)), r)
     return s
 
 
 def modes(J, T: float, idx=None, z_min: float = 1e-9):
     """Modes of J, least damped first: (z, s = ln(z)/T, zeta, share).
 
-    share is each mode's participation in the mechanical states (X_X, X_V of master and
+    share is each mode's participation in the mechanical states (MECHANICAL: x, v of master and
     slave; needs idx): sum over those states of |l_i r_i| / sum over all states, with
     r, l the right and left eigenvectors. It is scale-free, so the units of the states
     do not matter; a filter mode that does not feed back has share 0. Modes with
@@ -123,7 +110,7 @@ def modes(J, T: float, idx=None, z_min: float = 1e-9):
     p = np.abs(W * V.T)  # p[k, i] = |l_k,i r_i,k|
     share = np.zeros(len(z))
     if idx is not None:
-        mech = np.isin(np.asarray(idx), [b + i for b in (SM, SS) for i in (X_X, X_V)])
+        mech = np.isin(np.asarray(idx), [flat_index(STATE, n) for n in MECHANICAL])
         share = p[:, mech].sum(axis=1) / p.sum(axis=1)
     z = z.astype(complex)
     keep = np.abs(z) > z_min
@@ -137,9 +124,9 @@ def modes(J, T: float, idx=None, z_min: float = 1e-9):
 def least_damped(S, P, min_share: float = 0.01, settle: bool = True):
     """(s, zeta) of the least-damped mode with at least min_share mechanical participation,
     of the loop linearised about the equilibrium nearest S."""
-    S_eq = equilibrium(S, P) if settle else np.asarray(S, float)
+    S_eq = equilibrium(S, P) if settle else S
     J, idx = jacobian(S_eq, P)
-    z, s, zeta, share = modes(J, P[P_T], idx)
+    z, s, zeta, share = modes(J, float(P[0].T_s), idx)
     k = int(np.argmax(share >= min_share))
     return complex(s[k]), float(zeta[k])
 

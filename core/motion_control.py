@@ -23,9 +23,11 @@ import numpy as np
 from numba import njit
 
 from .environments import contact
-from .filters import abg_step, check_alpha_beta_gamma, euler_lp_step
-from .observers import observer_step
-from .plant import acceleration, encoder, pseudo_derivative
+from .filters import check_alpha_beta_gamma, yank_step
+from .observers import estimate_forces
+from .params import PlantParams
+from .plant import acceleration, encoder, motor_force, sense
+from .records import PLANT_STATE, plant_record
 
 # rows of the output array
 ROWS = ("x", "v", "f_env", "f_hat", "yank_abg", "yank_lp", "yank_true")
@@ -34,47 +36,35 @@ FAR = 1e9  # m: end stops out of reach
 
 
 @njit(cache=True)
-def _run(x_ref, out, T, nsub, m, b, kp, kd, g_dis, g_reac, g_v, enc, k_e, x_e,
-         alpha, beta, gamma, wc):
+def _run(x_ref, out, S, PP, T, nsub, kp, kd, g_dis, g_reac, k_e, x_e, alpha, beta, gamma, wc):
     inv_T = 1.0 / T
     dt = T / nsub
-    a_v = math.exp(-g_v * T)
+    ps, pp = S[0], PP[0]
+    a_v = math.exp(-pp.velocity_cutoff_radps * T)
     a_dis = 1.0 - math.exp(-g_dis * T)
     a_reac = 1.0 - math.exp(-g_reac * T)
     a_lp = math.exp(-wc * T)
-    x = x_ref[0]
-    v = 0.0
-    x_prev = encoder(x, enc)
-    v_hat = 0.0
-    u = 0.0
-    z_dis = 0.0
-    z_reac = 0.0
-    q = qd = qdd = 0.0
-    lp_prev = lp1 = lp2 = lp3 = 0.0
     for k in range(x_ref.shape[0]):
-        # sensors, DOB, RFOB (friction identified exactly: b_n = b), yank filters
-        x_enc = encoder(x, enc)
-        v_hat = pseudo_derivative(v_hat, x_enc, x_prev, inv_T, a_v)
-        x_prev = x_enc
-        z_dis, f_dis = observer_step(z_dis, u, v_hat, g_dis * m, a_dis)
-        z_reac, f_hat = observer_step(z_reac, u - b * v_hat, v_hat, g_reac * m, a_reac)
-        q, qd, qdd = abg_step(q, qd, qdd, f_hat, T, alpha, beta, gamma)
+        # the kernel's own sensors, DOB, RFOB (friction identified exactly) and filters
+        sense(ps, pp, inv_T, a_v)
+        estimate_forces(ps, pp, g_dis, g_reac, a_dis, a_reac)
         if k == 0:
-            lp_prev = f_hat  # no derivative kick from the zero initial state
-        lp_prev, lp1, lp2, lp3 = euler_lp_step(lp_prev, lp1, lp2, lp3, f_hat, inv_T, a_lp)
-        # PD position control on the acceleration-controlled plant
-        u = m * (kp * (x_ref[k] - x_enc) - kd * v_hat) + f_dis
+            ps.lp_prev = ps.f  # no derivative kick from the zero initial state
+        yank_step(ps, T, inv_T, alpha, beta, gamma, a_lp, False)
+        # PD position control on the acceleration-controlled plant (eq. 8)
+        u = motor_force(ps, pp, kp * (x_ref[k] - ps.x_enc) - kd * ps.v_est)
+        x, v = ps.x, ps.v
         out[R_X, k] = x
         out[R_V, k] = v
         out[R_FENV, k] = contact(x - x_e, 0.0, k_e, 0.0)
         out[R_YTRUE, k] = k_e * v if x > x_e else 0.0  # eq. (12)
-        out[R_FHAT, k] = f_hat
-        out[R_YABG, k] = qd
-        out[R_YLP, k] = lp3
+        out[R_FHAT, k] = ps.f
+        out[R_YABG, k] = ps.qd
+        out[R_YLP, k] = ps.lp3
         for _ in range(nsub):
-            f_e = contact(x - x_e, 0.0, k_e, 0.0)
-            v += dt * acceleration(x, v, u, f_e, m, b, 0.0, 0.0, -FAR, FAR, 1.0, 0.0)
+            v += dt * acceleration(x, v, u, contact(x - x_e, 0.0, k_e, 0.0), pp)
             x += dt * v
+        ps.x, ps.v = x, v
 
 
 def simulate_motion_control(x_ref, T: float = 1e-4, substeps: int = 10, mass_kg: float = 0.3,
@@ -87,23 +77,29 @@ def simulate_motion_control(x_ref, T: float = 1e-4, substeps: int = 10, mass_kg:
     """Run the loop over the sampled reference ``x_ref`` [m]; returns {row: array} (ROWS).
 
     Defaults: the rig's plant (0.3 kg, 1 N s/m, 500 nm encoder), DOB/RFOB at 1000 rad/s,
-    Table I's position gains as the PD (kp = y1, kd = w1) and Table I's filter.
+    Table I's position gains as the PD (kp = y1, kd = w1) and Table I's filter. The
+    actuator is not saturated here (Fig. 2 is about the differentiators).
     """
     check_alpha_beta_gamma(alpha, beta, gamma)
     ref = np.ascontiguousarray(x_ref, dtype=np.float64)
     if ref.ndim != 1 or not np.all(np.isfinite(ref)):
         raise ValueError("x_ref must be a finite one-dimensional array")
-    for name, v in (("T", T), ("mass_kg", mass_kg), ("kp", kp), ("kd", kd),
-                    ("g_dis_radps", g_dis_radps), ("g_reac_radps", g_reac_radps),
-                    ("velocity_cutoff_radps", velocity_cutoff_radps), ("encoder_m", encoder_m),
-                    ("k_env_Npm", k_env_Npm), ("lp_cutoff_radps", lp_cutoff_radps)):
+    for name, v in (("T", T), ("kp", kp), ("kd", kd), ("g_dis_radps", g_dis_radps),
+                    ("g_reac_radps", g_reac_radps), ("k_env_Npm", k_env_Npm),
+                    ("lp_cutoff_radps", lp_cutoff_radps)):
         if not (math.isfinite(v) and v > 0):
             raise ValueError(f"{name}={v!r}: must be a finite number > 0")
+    plant = PlantParams(mass_kg=mass_kg, mass_n_kg=mass_kg, viscous_Nspm=viscous_Nspm,
+                        viscous_n_Nspm=viscous_Nspm, force_limit_N=1e300, encoder_m=encoder_m,
+                        velocity_cutoff_radps=velocity_cutoff_radps, x_min_m=-FAR, x_max_m=FAR,
+                        stop_stiffness_Npm=1.0, stop_damping_Nspm=0.0)
+    S = np.zeros(1, PLANT_STATE).view(np.recarray)
+    S[0].x = ref[0]
+    S[0].x_enc = encoder(ref[0], encoder_m)
     out = np.zeros((len(ROWS), ref.shape[0]))
-    _run(ref, out, float(T), int(substeps), float(mass_kg), float(viscous_Nspm), float(kp),
-         float(kd), float(g_dis_radps), float(g_reac_radps), float(velocity_cutoff_radps),
-         float(encoder_m), float(k_env_Npm), float(x_env_m), float(alpha), float(beta),
-         float(gamma), float(lp_cutoff_radps))
+    _run(ref, out, S, plant_record(plant), float(T), int(substeps), float(kp), float(kd),
+         float(g_dis_radps), float(g_reac_radps), float(k_env_Npm), float(x_env_m), float(alpha),
+         float(beta), float(gamma), float(lp_cutoff_radps))
     return {name: out[i] for i, name in enumerate(ROWS)}
 
 

@@ -16,9 +16,21 @@ from __future__ import annotations
 
 from numba import njit
 
+from .plant import friction
+
 
 @njit(cache=True, inline="always")
 def observer_step(z, u, v, g_mn, one_minus_a):
     """Advance the estimator one period; returns (z, estimate)."""
     z = z + one_minus_a * (u + g_mn * v - z)
     return z, z - g_mn * v
+
+
+@njit(cache=True, inline="always")
+def estimate_forces(ps, pp, g_dis, g_reac, a_dis, a_reac):
+    """DOB (eqs. 5-8) and RFOB (eq. 9) of one plant from its last command ps.u and its
+    velocity estimate, into ps.f_dis and ps.f."""
+    mn = pp.mass_n_kg
+    ps.z_dob, ps.f_dis = observer_step(ps.z_dob, ps.u, ps.v_est, g_dis * mn, a_dis)
+    u_r = ps.u - friction(ps.v_est, pp.viscous_n_Nspm, pp.coulomb_n_N) + mn * pp.gravity_mps2
+    ps.z_rfob, ps.f = observer_step(ps.z_rfob, u_r, ps.v_est, g_reac * mn, a_reac)

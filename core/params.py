@@ -15,8 +15,8 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
-FORCE_CONTROL_MODES = ("P", "PD")
-YANK_SOURCES = ("abg", "euler_lp")
+from .controller import FORCE_CONTROL_MODES
+from .filters import YANK_SOURCES, check_alpha_beta_gamma
 
 
 def _num(obj, name: str) -> float:
@@ -161,8 +161,6 @@ class FilterParams(_Rules):
     OUTER: ClassVar = {"alpha": {"gt": 0.0, "lt": 2.0}, "beta": {"gt": 0.0, "lt": 4.0}, "gamma": {"gt": 0.0}}
 
     def _check(self):
-        from .filters import check_alpha_beta_gamma
-
         check_alpha_beta_gamma(self.alpha, self.beta, self.gamma)
 
 
@@ -211,9 +209,10 @@ class ControllerParams(_Rules):
 
 @dataclass(frozen=True)
 class OperatorParams(_Rules):
-    """What acts on the master.
+    """What acts on the master (core.operators).
 
-    constant_force_N: experiment 1's operator robot, pushing in +x.
+    constant_force_N: experiment 1's push in +x: the force of the ``constant`` force
+    source and the force reference F_ref of the operator ``robot``.
     hand_*: a hand impedance pulling the master toward a target:
     f = clip(K (x_target - x_m) - D v_m, +-hand_force_limit_N), where x_target is the
     commanded target smoothed by a first-order lag of hand_target_tau_s (a mouse sends
@@ -221,6 +220,14 @@ class OperatorParams(_Rules):
     hammer_*: experiment 2's scripted hammering hand: the hand target swings between
     hammer_back_m and hammer_strike_m with period hammer_period_s (raised cosine) for
     hammer_duration_s, then holds at hammer_push_m (keeps pushing the nail).
+    robot_*: experiment 1's operator robot (section 5.1), an LM2070-class motor
+    (SimParams.robot) with its own DOB and RFOB, coupled to the master by a link of
+    robot_link_stiffness_Npm and robot_link_damping_Nspm, with the desired acceleration
+    a_r = K_f (F_ref - f_r_hat)/m_n + K_p (x_t - x_r) - K_d v_r, K_f = robot_force_gain,
+    K_p = robot_position_gain_ps2, K_d = robot_velocity_gain_ps. The link: a clamp that
+    is stiff beside the hand (2e4 N/m, 100x the hand's 200 N/m) yet leaves the robot's
+    force loop, sqrt(K_f k_l / m) = 258 rad/s, well inside the RFOB's 1000 rad/s;
+    its 50 N s/m damp that loop (zeta = K_f d_l / (2 sqrt(m K_f k_l)) = 0.32).
     """
 
     constant_force_N: float = 5.8
@@ -234,12 +241,18 @@ class OperatorParams(_Rules):
     hammer_strike_m: float = 0.08
     hammer_duration_s: float = 5.0
     hammer_push_m: float = 0.07
+    robot_link_stiffness_Npm: float = 2e4
+    robot_link_damping_Nspm: float = 50.0
+    robot_force_gain: float = 1.0
+    robot_position_gain_ps2: float = 0.0
+    robot_velocity_gain_ps: float = 0.0
 
     RULES: ClassVar = {
         "finite": ("constant_force_N", "hammer_back_m", "hammer_strike_m", "hammer_push_m"),
         "positive": ("hand_stiffness_Npm", "hand_force_limit_N", "hand_target_tau_s",
-                     "hammer_stiffness_Npm", "hammer_period_s"),
-        "nonneg": ("hand_damping_Nspm", "hammer_duration_s"),
+                     "hammer_stiffness_Npm", "hammer_period_s", "robot_link_stiffness_Npm"),
+        "nonneg": ("hand_damping_Nspm", "hammer_duration_s", "robot_link_damping_Nspm",
+                   "robot_force_gain", "robot_position_gain_ps2", "robot_velocity_gain_ps"),
     }
 
 
@@ -282,13 +295,15 @@ class SimParams:
     """Everything a simulation needs. ``SimParams()`` is the paper's set-up.
 
     T_s: control period (the paper's 10 kHz). substeps: physics sub-steps per control
-    period (the motor force is held over them, as a DAC holds it).
+    period (the motor force is held over them, as a DAC holds it). master, slave: the
+    two LM2070-class motors; robot: the operator robot of experiment 1, the same motor.
     """
 
     T_s: float = CONTROL_PERIOD_S
     substeps: int = 10
     master: PlantParams = field(default_factory=PlantParams)
     slave: PlantParams = field(default_factory=PlantParams)
+    robot: PlantParams = field(default_factory=PlantParams)
     observers: ObserverParams = field(default_factory=ObserverParams)
     filter: FilterParams = field(default_factory=FilterParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
@@ -303,7 +318,7 @@ class SimParams:
         s = self.substeps
         if isinstance(s, bool) or not isinstance(s, int) or not (1 <= s <= 1000):
             raise ValueError(f"substeps={s!r}: must be an integer in [1, 1000]")
-        for name, cls in (("master", PlantParams), ("slave", PlantParams),
+        for name, cls in (("master", PlantParams), ("slave", PlantParams), ("robot", PlantParams),
                           ("observers", ObserverParams), ("filter", FilterParams),
                           ("controller", ControllerParams), ("operator", OperatorParams),
                           ("environment", EnvironmentParams)):
@@ -312,16 +327,34 @@ class SimParams:
         if self.T_s != CONTROL_PERIOD_S:
             for obj, n in ((self.observers, "g_dis_radps"), (self.observers, "g_reac_radps"),
                            (self.filter, "lp_cutoff_radps"), (self.master, "velocity_cutoff_radps"),
-                           (self.slave, "velocity_cutoff_radps")):
+                           (self.slave, "velocity_cutoff_radps"), (self.robot, "velocity_cutoff_radps")):
                 _below_nyquist(obj, n, self.T_s)
+        if self.operator.hammer_period_s < 2.0 * self.T_s:
+            raise ValueError(f"hammer_period_s={self.operator.hammer_period_s!r}: must be >= 2 T_s = "
+                             f"{2.0 * self.T_s:g} s (a swing the control loop can represent)")
         self._check_resolved()
 
     def _check_resolved(self) -> None:
         """The explicit sub-step must resolve every spring it meets: omega*dt <= 1 and
-        c*dt/m <= 1 (half the method's stability limit, the other half for margin)."""
+        c*dt/m <= 1 (half the method's stability limit, the other half for margin); the
+        Coulomb friction's regularised slope Fc / v_eps is a damper like any other, and
+        the identified friction the RFOB subtracts must be one the plant could have."""
+        from .plant import COULOMB_V_EPS
+
         dt = self.T_s / self.substeps
         e, o = self.environment, self.operator
         m, s = self.master.mass_kg, self.slave.mass_kg
+        for side in ("master", "slave", "robot"):
+            pp = getattr(self, side)
+            for name in ("coulomb_N", "coulomb_n_N"):
+                fc = getattr(pp, name)
+                if fc / COULOMB_V_EPS * dt / pp.mass_kg > 1.0:
+                    raise ValueError(
+                        f"{side}.{name}={fc!r}: its regularised slope Fc/{COULOMB_V_EPS:g} m/s on "
+                        f"{pp.mass_kg:g} kg needs damping*dt/m <= 1, so Fc <= "
+                        f"{COULOMB_V_EPS * pp.mass_kg / dt:.3g} N with substeps={self.substeps}")
+        # the link is a spring between two plants: its reduced mass is what it moves
+        m_link = 1.0 / (1.0 / m + 1.0 / self.robot.mass_kg)
         for name, k, c, mass in (
                 ("wall_stiffness_Npm", e.wall_stiffness_Npm, e.wall_damping_Nspm, s),
                 ("nail_stiffness_Npm", e.nail_stiffness_Npm, e.nail_damping_Nspm, s),
@@ -332,7 +365,11 @@ class SimParams:
                 ("master.stop_stiffness_Npm", self.master.stop_stiffness_Npm,
                  self.master.stop_damping_Nspm, m),
                 ("hand_stiffness_Npm", o.hand_stiffness_Npm, o.hand_damping_Nspm, m),
-                ("hammer_stiffness_Npm", o.hammer_stiffness_Npm, o.hand_damping_Nspm, m)):
+                ("hammer_stiffness_Npm", o.hammer_stiffness_Npm, o.hand_damping_Nspm, m),
+                ("robot_link_stiffness_Npm", o.robot_link_stiffness_Npm, o.robot_link_damping_Nspm,
+                 m_link),
+                ("robot.stop_stiffness_Npm", self.robot.stop_stiffness_Npm,
+                 self.robot.stop_damping_Nspm, self.robot.mass_kg)):
             w_dt = math.sqrt(k / mass) * dt
             if w_dt > 1.0 or c * dt / mass > 1.0:
                 raise ValueError(
@@ -385,12 +422,14 @@ class SimParams:
         return new
 
 
+GROUPS = tuple(f.name for f in fields(SimParams) if f.name not in ("T_s", "substeps"))
+
+
 def _name_table() -> dict[str, str]:
     table: dict[str, str] = {}
     dup: set[str] = set()
     for f in fields(SimParams):
-        if f.name in ("master", "slave", "observers", "filter", "controller", "operator",
-                      "environment"):
+        if f.name in GROUPS:
             for g in fields(f.default_factory):
                 full = f"{f.name}.{g.name}"
                 table[full] = full
@@ -412,7 +451,7 @@ def resolve_name(name: str) -> str:
     if name in _NAMES:
         return _NAMES[name]
     if name.split(".")[-1] in {f.name for f in fields(PlantParams)}:
-        raise ValueError(f"{name!r}: ambiguous, say master.{name} or slave.{name}")
+        raise ValueError(f"{name!r}: ambiguous, say master.{name}, slave.{name} or robot.{name}")
     raise ValueError(f"{name!r}: unknown parameter (see SimParams().flat() for the names)")
 
 

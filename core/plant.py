@@ -13,6 +13,9 @@ method's stability limit of 2.
 Coulomb friction is regularised as Fc tanh(v / 1 mm/s) so the explicit step stays
 stable; the controller only sees the encoder (quantised) and a pseudo-derivative
 velocity v = g_v s/(s + g_v) x, at 10 kHz.
+
+Functions taking ``pp`` read a plant parameter record (core.params.PlantParams by
+name); ``ps`` is a plant state record (core.records.PLANT_STATE).
 """
 
 from __future__ import annotations
@@ -25,6 +28,12 @@ COULOMB_V_EPS = 1e-3  # m/s: regularisation of sgn(v)
 # Adding and removing this flushes what a decaying lag leaves below 1e-46 to zero:
 # subnormal numbers cost ~100 cycles each and would slow a still plant down by 30 %.
 DENORMAL_GUARD = 1e-30
+
+
+@njit(cache=True, inline="always")
+def flush(x):
+    """x with a subnormal remainder flushed to zero (see DENORMAL_GUARD)."""
+    return (x + DENORMAL_GUARD) - DENORMAL_GUARD
 
 
 @njit(cache=True, inline="always")
@@ -49,9 +58,11 @@ def end_stop_force(x, v, xmin, xmax, k, d):
 
 
 @njit(cache=True, inline="always")
-def acceleration(x, v, u_true, f_e, m, b, fc, grav, xmin, xmax, kstop, dstop):
-    """x'' of eq. (1) with the load force of eq. (6)."""
-    f_l = friction(v, b, fc) - m * grav + f_e + end_stop_force(x, v, xmin, xmax, kstop, dstop)
+def acceleration(x, v, u_true, f_e, pp):
+    """x'' of eq. (1) with the load force of eq. (6); u_true = k_t i, f_e against +x."""
+    m = pp.mass_kg
+    f_l = (friction(v, pp.viscous_Nspm, pp.coulomb_N) - m * pp.gravity_mps2 + f_e
+           + end_stop_force(x, v, pp.x_min_m, pp.x_max_m, pp.stop_stiffness_Npm, pp.stop_damping_Nspm))
     return (u_true - f_l) / m
 
 
@@ -64,4 +75,25 @@ def encoder(x, resolution):
 @njit(cache=True, inline="always")
 def pseudo_derivative(v_prev, x_now, x_prev, inv_T, a):
     """Velocity by backward difference through a first-order lag of pole a = exp(-g_v T)."""
-    return (a * v_prev + (1.0 - a) * (x_now - x_prev) * inv_T + DENORMAL_GUARD) - DENORMAL_GUARD
+    return flush(a * v_prev + (1.0 - a) * (x_now - x_prev) * inv_T)
+
+
+@njit(cache=True, inline="always")
+def sense(ps, pp, inv_T, a_v):
+    """Encoder reading and pseudo-derivative velocity of the plant, into ps."""
+    x_enc = encoder(ps.x, pp.encoder_m)
+    ps.v_est = pseudo_derivative(ps.v_est, x_enc, ps.x_enc, inv_T, a_v)
+    ps.x_enc = x_enc
+
+
+@njit(cache=True, inline="always")
+def motor_force(ps, pp, a_des):
+    """Eq. (8) turned into a current: k_n i_ref = m_n a_des + f_dis_hat, saturated at the
+    force limit and stored in ps.u; returns the force the true k_t makes of it."""
+    u = pp.mass_n_kg * a_des + ps.f_dis
+    if u > pp.force_limit_N:
+        u = pp.force_limit_N
+    elif u < -pp.force_limit_N:
+        u = -pp.force_limit_N
+    ps.u = u
+    return u * pp.force_constant_NpA / pp.force_constant_n_NpA

@@ -5,7 +5,8 @@ start, and (for headless runs) a script of operator-target steps.
 name       environment  operator      what it is
 =========  ===========  ============  =================================================
 free       free         hand          free motion (eq. 27's regime)
-wall       wall         constant      experiment 1: 5.8 N operator robot, steel at 0.03 m
+wall       wall         robot         experiment 1: force-controlled operator robot
+                                      pushing 5.8 N through a stiff link, steel at 0.03 m
 spring     spring       hand          pure spring (eq. 11); the hand presses it at 0.1 s
 nail       nail         hammer        experiment 2: hammering hand, nail at 0.05 m
 drag       free         hand          a quick mouse drag: target +20 mm at 0.1 s
@@ -14,17 +15,20 @@ drag       free         hand          a quick mouse drag: target +20 mm at 0.1 s
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
-from .layout import ENVIRONMENTS, OPERATORS
+from .environments import ENVIRONMENTS
+from .operators import OPERATORS
 
 
 @dataclass(frozen=True)
 class Scenario:
-    """environment, operator: names from core.layout.ENVIRONMENTS / OPERATORS.
+    """environment, operator: names from core.ENVIRONMENTS / core.OPERATORS.
     x_m0, x_s0: initial positions [m]. events: (time [s], hand target [m]) steps that
-    :func:`core.simulate` applies between kernel calls (the live app's mouse does the
-    same through Simulation.set_operator_target)."""
+    every Simulation.step applies at their control step after a reset (one event driver,
+    core.kernel.advance_scripted, for core.simulate, core.sweep and the live app; the
+    mouse sets the same target through Simulation.set_operator_target)."""
 
     name: str
     environment: str
@@ -39,14 +43,21 @@ class Scenario:
             raise ValueError(f"environment={self.environment!r}: must be one of {list(ENVIRONMENTS)}")
         if self.operator not in OPERATORS:
             raise ValueError(f"operator={self.operator!r}: must be one of {list(OPERATORS)}")
+        for name in ("x_m0", "x_s0"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name}={getattr(self, name)!r}: must be finite")
+        for t, x in self.events:
+            if not (math.isfinite(t) and t >= 0 and math.isfinite(x)):
+                raise ValueError(f"event ({t!r}, {x!r}): time must be finite and >= 0, target finite")
 
 
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
         Scenario("free", "free", "hand", description="free motion, the hand holds the master"),
-        Scenario("wall", "wall", "constant",
-                 description="experiment 1: constant 5.8 N push, steel wall at 0.03 m"),
+        Scenario("wall", "wall", "robot",
+                 description="experiment 1: the operator robot holds 5.8 N on the master, "
+                             "steel wall at 0.03 m"),
         Scenario("spring", "spring", "hand", events=((0.1, 0.05),),
                  description="pure spring at 0.03 m (eq. 11); the hand pushes to 0.05 m at 0.1 s"),
         Scenario("nail", "nail", "hammer",
@@ -58,6 +69,7 @@ SCENARIOS: dict[str, Scenario] = {
 
 
 def get_scenario(name: str | Scenario) -> Scenario:
+    """The scenario of that name (a Scenario passes through); ValueError if unknown."""
     if isinstance(name, Scenario):
         return name
     try:

@@ -11,33 +11,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernel import advance
-from .layout import (
-    CHANNELS,
-    FAULTS,
-    N_CHANNELS,
-    N_STATE,
-    OPERATORS,
-    S_DEPTH,
-    S_FAULT,
-    S_FAULT_STEP,
-    S_HAM_T0,
-    S_STEP,
-    S_TARGET,
-    S_TARGET_CMD,
-    SM,
-    SS,
-    X_ENC,
-    X_X,
-    pack,
-)
+from .guard import FAULTS
+from .kernel import advance_scripted
+from .operators import OPERATORS
 from .params import FORCE_CONTROL_MODES, SimParams
 from .plant import encoder
+from .records import CHANNELS, N_CHANNELS, new_samples, new_state, pack
 from .scenarios import Scenario, get_scenario
 
 
 def samples_csv(data: np.ndarray, comment: str = "") -> str:
-    """Channels x samples (core.layout.CHANNELS order) as CSV text with a header line."""
+    """Channels x samples (core.records.CHANNELS order) as CSV text with a header line."""
     buf = io.StringIO()
     header = (f"# {comment}\n" if comment else "") + ",".join(CHANNELS)
     np.savetxt(buf, data.T, delimiter=",", header=header, comments="", fmt="%.9g")
@@ -46,7 +30,7 @@ def samples_csv(data: np.ndarray, comment: str = "") -> str:
 
 @dataclass
 class Result:
-    """Samples of a run, one numpy array per channel (see core.layout.CHANNEL_DOC).
+    """Samples of a run, one numpy array per channel (see core.records.CHANNEL_DOC).
 
     Positions, velocities, forces and yanks are what the controller saw (encoder,
     pseudo-derivative, RFOB, filter); ``f_op`` and ``f_env`` are the true forces.
@@ -73,28 +57,49 @@ class Result:
 
     @classmethod
     def from_array(cls, data: np.ndarray, **meta) -> Result:
+        """From a channels x samples array (rows in CHANNELS order)."""
         return cls(*(data[i] for i in range(N_CHANNELS)), **meta)
 
+    @classmethod
+    def from_samples(cls, samples: np.ndarray, **meta) -> Result:
+        """From a structured array of core.records.SAMPLE (each channel copied out)."""
+        return cls(*(np.ascontiguousarray(samples[c]) for c in CHANNELS), **meta)
+
     def array(self) -> np.ndarray:
-        """Channels stacked as rows, in core.layout.CHANNELS order."""
+        """Channels stacked as rows, in CHANNELS order."""
         return np.vstack([getattr(self, c) for c in CHANNELS])
 
     def __len__(self) -> int:
         return len(self.t)
 
     def to_csv(self, path) -> None:
+        """Write every channel as CSV (a comment line with the scenario and mode first)."""
         text = samples_csv(self.array(), f"scenario={self.scenario} force_control={self.force_control}")
         with open(path, "w") as f:
             f.write(text)
 
     def to_npz(self, path) -> None:
+        """Write every channel and the metadata to a numpy .npz file."""
         meta = json.dumps({"scenario": self.scenario, "force_control": self.force_control,
                            "fault": self.fault})
         np.savez(path, meta=np.array(meta), **{c: getattr(self, c) for c in CHANNELS})
 
 
 _CHANNEL_FIELDS = tuple(f.name for f in dataclasses.fields(Result))[:N_CHANNELS]
-assert _CHANNEL_FIELDS == CHANNELS, "Result fields must follow core.layout.CHANNELS"
+assert _CHANNEL_FIELDS == CHANNELS, "Result fields must follow core.records.CHANNELS"
+
+
+def _script(scenario: Scenario, params: SimParams) -> tuple[np.ndarray, np.ndarray]:
+    """A scenario's (time, target) events as control-step indices and targets."""
+    ev = sorted(scenario.events)
+    lo, hi = params.master.x_min_m, params.master.x_max_m
+    for t, x in ev:
+        if not lo <= x <= hi:
+            raise ValueError(f"event ({t!r} s, {x!r} m) of scenario {scenario.name!r}: the target "
+                             f"must be within the master's travel [{lo}, {hi}] m")
+    steps = np.array([int(round(t / params.T_s)) for t, _ in ev], dtype=np.int64)
+    targets = np.array([x for _, x in ev], dtype=np.float64)
+    return steps, targets
 
 
 class Simulation:
@@ -103,56 +108,81 @@ class Simulation:
     >>> sim = Simulation(SimParams(), "wall")
     >>> samples = sim.step(10_000)          # 1 s at 10 kHz
     >>> sim.set_force_control("P")          # live, no jump in the state
+
+    ``operator`` overrides the scenario's operator (a name of core.OPERATORS). The
+    scenario's scripted hand-target steps (``Scenario.events``) are applied at their
+    control step by every :meth:`step`, counted from the last reset.
     """
 
     def __init__(self, params: SimParams | None = None, scenario: str | Scenario = "nail",
-                 buffer: int = 100_000):
+                 buffer: int = 100_000, operator: str | None = None):
         self._params = params if params is not None else SimParams()
         if not isinstance(self._params, SimParams):
             raise ValueError(f"params={params!r}: must be a SimParams")
         self._scenario = get_scenario(scenario)
-        self._operator = self._scenario.operator
-        self.S = np.zeros(N_STATE)
+        self._operator = self._scenario.operator if operator is None else _operator_name(operator)
+        self.S = new_state()
         self.P = pack(self._params, self._scenario.environment, self._operator)
-        self._buf = np.zeros((N_CHANNELS, int(buffer)))
+        self._script = _script(self._scenario, self._params)
+        self._buf = new_samples(buffer)
         self._last = np.zeros(N_CHANNELS)
         self.reset()
 
     # -- properties -------------------------------------------------------------------
     @property
     def params(self) -> SimParams:
+        """The parameters in use."""
         return self._params
 
     @property
     def scenario(self) -> Scenario:
+        """The scenario in use."""
         return self._scenario
 
     @property
     def operator(self) -> str:
+        """Who acts on the master now (a name of core.OPERATORS)."""
         return self._operator
 
     @property
     def force_control(self) -> str:
+        """"P" or "PD"."""
         return self._params.controller.force_control
+
+    @property
+    def script(self) -> tuple[np.ndarray, np.ndarray]:
+        """The scenario's events as (control steps, hand targets), as :meth:`step` applies them."""
+        return self._script
+
+    @property
+    def record(self) -> np.record:
+        """The kernel's state record (core.records.STATE), a live view: ``sim.record.slave.x``."""
+        return self.S[0]
 
     @property
     def steps(self) -> int:
         """Control periods advanced since the last reset (the index of the next sample)."""
-        return int(self.S[S_STEP])
+        return int(self.S[0].step)
 
     @property
     def t(self) -> float:
         """Time of the next sample [s]."""
-        return self.S[S_STEP] * self._params.T_s
+        return self.steps * self._params.T_s
 
     @property
     def fault(self) -> str:
-        return FAULTS[int(self.S[S_FAULT])]
+        """The divergence guard's report ("" if none), see core.guard.FAULTS."""
+        return FAULTS[int(self.S[0].fault)]
 
     @property
     def state(self) -> dict[str, float]:
         """The latest sample, by channel name."""
-        return {c: float(v) for c, v in zip(CHANNELS, self._last, strict=False)}
+        return {c: float(v) for c, v in zip(CHANNELS, self._last, strict=True)}
+
+    @property
+    def nail_depth(self) -> float:
+        """How far the nail is in the wood [m]."""
+        return float(self.S[0].nail_depth)
 
     # -- commands ---------------------------------------------------------------------
     def reset(self, x_m0: float | None = None, x_s0: float | None = None) -> None:
@@ -162,40 +192,53 @@ class Simulation:
         for name, x in (("x_m0", x_m0), ("x_s0", x_s0)):
             if not math.isfinite(x):
                 raise ValueError(f"{name}={x!r}: must be finite")
-        self.S[:] = 0.0
-        for base, x, plant in ((SM, x_m0, self._params.master), (SS, x_s0, self._params.slave)):
-            self.S[base + X_X] = x
-            self.S[base + X_ENC] = encoder(x, plant.encoder_m)
-        self.S[S_TARGET_CMD] = self.S[S_TARGET] = x_m0
+        self.S[:] = new_state()
+        s = self.S[0]
+        for ps, x, pp in ((s.master, x_m0, self._params.master), (s.slave, x_s0, self._params.slave),
+                          (s.robot, x_m0, self._params.robot)):
+            ps.x = x
+            ps.x_enc = encoder(x, pp.encoder_m)
+        s.target_cmd = s.target = x_m0
         self._last[:] = 0.0
-        self._last[CHANNELS.index("x_m")] = x_m0
-        self._last[CHANNELS.index("x_s")] = x_s0
-        self._last[CHANNELS.index("target")] = x_m0
+        for c, v in (("x_m", x_m0), ("x_s", x_s0), ("target", x_m0)):
+            self._last[CHANNELS.index(c)] = v
 
     def step(self, n: int) -> Result:
         """Advance n control periods; returns their samples (a fault stops it early)."""
         n = int(n)
         if n < 0:
             raise ValueError(f"n={n}: must be >= 0")
-        if n > self._buf.shape[1]:
-            self._buf = np.zeros((N_CHANNELS, n))
-        done = advance(self.S, self.P, self._buf, 0, n) if n else 0
-        data = self._buf[:, :done].copy()
+        if n > self._buf.shape[0]:
+            self._buf = new_samples(n)
+        done = advance_scripted(self.S, self.P, self._buf, 0, n, *self._script) if n else 0
+        data = self._buf[:done].copy()
+        res = Result.from_samples(data, scenario=self._scenario.name,
+                                  force_control=self.force_control, fault=self.fault)
         if done:
-            self._last[:] = data[:, -1]
-        return Result.from_array(data, scenario=self._scenario.name,
-                                 force_control=self.force_control, fault=self.fault)
+            self._last[:] = data[-1].tolist()
+        return res
 
     def set_params(self, params: SimParams | None = None, **changes) -> SimParams:
         """Replace the parameters (whole, or by name as SimParams.replace); the state is
-        kept, so the change takes effect at the next step with no jump."""
+        kept, so the change takes effect at the next step with no jump. Refused
+        (ValueError, nothing changed) if the new travel would not hold the plants where
+        they are or where the scenario starts them."""
         new = params if params is not None else self._params
         if not isinstance(new, SimParams):
             raise ValueError(f"params={params!r}: must be a SimParams")
         if changes:
             new = new.replace(**changes)
+        s = self.S[0]
+        for side, plant, x_now, x_start in (("master", new.master, s.master.x, self._scenario.x_m0),
+                                            ("slave", new.slave, s.slave.x, self._scenario.x_s0)):
+            for where, x in (("is", float(x_now)), ("starts", x_start)):
+                if not (plant.x_min_m <= x <= plant.x_max_m):
+                    raise ValueError(
+                        f"{side}.x_min_m, {side}.x_max_m = [{plant.x_min_m!r}, {plant.x_max_m!r}]: the "
+                        f"{side} {where} at {x:.4g} m, outside that travel")
         pack(new, self._scenario.environment, self._operator, self.P)
         self._params = new
+        self._script = _script(self._scenario, new)
         return new
 
     def set_force_control(self, mode: str) -> None:
@@ -211,24 +254,39 @@ class Simulation:
         if not (math.isfinite(x) and lo <= x <= hi):
             raise ValueError(
                 f"target_m={x_m!r}: must be finite and within the master's travel [{lo}, {hi}] m")
-        self.S[S_TARGET_CMD] = x
+        self.S[0].target_cmd = x
 
     def set_operator(self, kind: str) -> None:
-        """Who acts on the master: "hand", "constant" (operator robot), "hammer" (scripted
-        hammering hand, its script starting now) or "none"."""
-        if kind not in OPERATORS:
-            raise ValueError(f"operator={kind!r}: must be one of {list(OPERATORS)}")
+        """Who acts on the master, live: "hand", "constant" (force source), "hammer"
+        (scripted hammering hand, its script starting now), "robot" (experiment 1's
+        force-controlled operator robot, coupled where the master is) or "none"."""
+        kind = _operator_name(kind)
+        s = self.S[0]
         if kind == "hammer":
-            self.S[S_HAM_T0] = self.t
+            s.hammer_t0 = self.t
         if kind == "hand" and self._operator != "hand":
-            self.S[S_TARGET_CMD] = self.S[S_TARGET] = self.S[SM + X_X]  # grab where it is
+            s.target_cmd = s.target = s.master.x  # grab where it is
+        if kind == "robot" and self._operator != "robot":
+            self._couple_robot()
         self._operator = kind
         pack(self._params, self._scenario.environment, kind, self.P)
 
+    def _couple_robot(self) -> None:
+        """Put the operator robot at the master, moving with it, its link relaxed and its
+        observers settled (estimates of zero): coupling it causes no jump."""
+        m, r, p = self.S[0].master, self.S[0].robot, self._params
+        r.x, r.v, r.v_est = m.x, m.v, m.v_est
+        r.u = r.f_dis = r.f = 0.0
+        r.x_enc = encoder(r.x, p.robot.encoder_m)
+        # f_hat = z - g m_n v (core.observers): z = g m_n v makes both estimates zero
+        r.z_dob = p.observers.g_dis_radps * p.robot.mass_n_kg * r.v_est
+        r.z_rfob = p.observers.g_reac_radps * p.robot.mass_n_kg * r.v_est
+
     def set_scenario(self, scenario: str | Scenario) -> None:
-        """Switch scenario and reset to its start."""
+        """Switch scenario (its environment, operator and script) and reset to its start."""
         self._scenario = get_scenario(scenario)
         self._operator = self._scenario.operator
+        self._script = _script(self._scenario, self._params)
         pack(self._params, self._scenario.environment, self._operator, self.P)
         self.reset()
 
@@ -237,45 +295,40 @@ class Simulation:
         return self.S.copy()
 
     def restore(self, snapshot: np.ndarray) -> None:
+        """Put a :meth:`snapshot` back (its fault cleared)."""
         self.S[:] = snapshot
-        self.S[S_FAULT] = 0.0
+        self.clear_fault()
 
     def clear_fault(self) -> None:
-        self.S[S_FAULT] = 0.0
-        self.S[S_FAULT_STEP] = 0.0
+        """Forget the guard's last fault, so the kernel runs again."""
+        self.S[0].fault = 0
+        self.S[0].fault_step = 0
 
-    @property
-    def nail_depth(self) -> float:
-        return float(self.S[S_DEPTH])
+
+def _operator_name(kind) -> str:
+    if kind not in OPERATORS:
+        raise ValueError(f"operator={kind!r}: must be one of {list(OPERATORS)}")
+    return kind
 
 
 def simulate(scenario: str | Scenario = "wall", force_control: str = "PD", duration: float = 1.0,
-             params: SimParams | None = None, **overrides) -> Result:
+             params: SimParams | None = None, operator: str | None = None, **overrides) -> Result:
     """One headless run. ``overrides`` are parameter names (``y1``, ``w2``, ``eta``,
-    ``alpha``, ``slave.mass_kg``, ...) and the initial positions ``x_m0``, ``x_s0``.
+    ``alpha``, ``slave.mass_kg``, ...) and the initial positions ``x_m0``, ``x_s0``;
+    ``operator`` replaces the scenario's (e.g. ``"constant"`` for a pure force source in
+    the wall scenario, whose default is the operator ``"robot"``).
 
     >>> r = simulate("wall", "P", duration=2.0)
     >>> r.f_s.max()
     """
     sc = get_scenario(scenario)
     x0 = {k: overrides.pop(k) for k in ("x_m0", "x_s0") if k in overrides}
-    if sc.environment != "free" or x0:
+    if x0:
         sc = dataclasses.replace(sc, **x0)
     p = (params or SimParams()).replace(force_control=force_control, **overrides)
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and 0 < duration <= 3600):
         raise ValueError(f"duration={duration!r}: must be a number of seconds in (0, 3600]")
     n = int(round(duration / p.T_s))
-    sim = Simulation(p, sc, buffer=1)
-    out = np.zeros((N_CHANNELS, n))
-    done = 0
-    events = sorted(sc.events)
-    for t_ev, target in events + [(math.inf, None)]:
-        stop = n if math.isinf(t_ev) else min(n, int(round(t_ev / p.T_s)))
-        if stop > done:
-            done += advance(sim.S, sim.P, out, done, stop - done)
-            if sim.fault:
-                break
-        if target is not None and done < n:
-            sim.set_operator_target(target)
-    return Result.from_array(out[:, :done], scenario=sc.name, force_control=force_control,
-                             fault=sim.fault)
+    sim = Simulation(p, sc, buffer=n, operator=operator)
+    r = sim.step(n)
+    return r

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import core
-from core.layout import CHANNELS
+from core import CHANNELS
 
 
 def test_simulate_returns_every_channel_as_arrays():
@@ -14,12 +14,14 @@ def test_simulate_returns_every_channel_as_arrays():
         a = getattr(r, c)
         assert isinstance(a, np.ndarray) and a.shape == (2000,)
     assert r.t[1] - r.t[0] == pytest.approx(1e-4)
-    assert r.f_op[5] == pytest.approx(5.8)  # experiment 1's operator robot
+    assert r.f_op[5] < 5.8  # the operator robot's link force builds up
+    assert np.mean(core.simulate("wall", "PD", duration=2.0).f_op[-5000:]) == pytest.approx(5.8, rel=0.01)
+    assert core.simulate("wall", "PD", duration=0.01, operator="constant").f_op[5] == 5.8  # force source
 
 
 def test_overrides_reach_the_kernel():
-    a = core.simulate("wall", "P", duration=0.3)
-    b = core.simulate("wall", "P", duration=0.3, y2=150.0)
+    a = core.simulate("wall", "P", duration=0.3, operator="constant")
+    b = core.simulate("wall", "P", duration=0.3, operator="constant", y2=150.0)
     # the free master feels a virtual mass 1/(sigma3 y2) = 4 kg: y2 + 75 adds 1.45 m/s^2
     # (the DOB's 1 ms lag gives both the same small head start)
     t = 0.1
@@ -58,7 +60,7 @@ def test_simulation_step_state_and_commands():
         sim.set_params(alpha=5.0)
     assert np.array_equal(before, sim.S) and sim.params.filter.alpha == 0.5
     sim.set_scenario("wall")
-    assert sim.t == 0.0 and sim.operator == "constant"
+    assert sim.t == 0.0 and sim.operator == "robot"
 
 
 def test_stepping_in_chunks_equals_one_run():
@@ -83,11 +85,9 @@ def test_sweep_equals_simulate_and_runs_the_grid():
 @pytest.mark.parametrize("value,reason", [(float("nan"), "non-finite state"),
                                           (30.0, "velocity beyond 20 m/s")])
 def test_the_guard_stops_the_run_at_the_step_it_happens(value, reason):
-    from core.layout import SS, X_V
-
     sim = core.Simulation(core.SimParams(), "wall")
     sim.step(100)
-    sim.S[SS + X_V] = value  # a state no valid parameter set reaches: the guard's job
+    sim.record.slave.v = value  # a state no valid parameter set reaches: the guard's job
     r = sim.step(1000)
     assert r.fault == reason and len(r) == 1
 

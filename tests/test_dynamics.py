@@ -5,7 +5,6 @@ import pytest
 
 import core
 from core.controller import error_roots
-from core.layout import S_DEPTH
 from tests.fitting import fit_damped_sine, fit_two_exponentials
 
 
@@ -152,6 +151,6 @@ def test_hand_drag_moves_master_then_slave():
 def test_simulation_reset_restores_the_nail():
     sim = core.Simulation(core.SimParams(), "nail")
     sim.step(30_000)
-    assert sim.S[S_DEPTH] > 0
+    assert sim.nail_depth > 0
     sim.reset()
-    assert sim.S[S_DEPTH] == 0 and sim.t == 0.0
+    assert sim.nail_depth == 0 and sim.t == 0.0

@@ -32,7 +32,7 @@ def test_runs_exactly_the_steps_the_clock_owes_with_jittery_wakeups():
         clock.t += rng.choice([0.001, 0.004, 0.004, 0.02, 0.06])  # sleeps that overrun
         r.tick()
         owed = int(np.floor((clock.t - start) * 1e4 + 1e-9))
-        assert r.sim.S[0] == owed  # never ahead, never behind after a tick
+        assert r.sim.steps == owed  # never ahead, never behind after a tick
         assert abs(r.stats.drift_s) <= 1e-4
     assert r.stats.late_chunks > 0 and r.stats.max_gap_s == pytest.approx(0.06)
 
@@ -113,13 +113,11 @@ def test_recording_holds_the_last_samples_in_order():
 
 
 def test_divergence_guard_resets_and_reports():
-    from core.layout import SS, X_V
-
     r, clock = make(scenario="wall")
     for _ in range(20):
         clock.t += 0.005
         r.tick()
-    r.command(lambda r: r.sim.S.__setitem__(SS + X_V, float("nan")))  # a runaway, injected
+    r.command(lambda r: r.sim.record["slave"].__setitem__("v", float("nan")))  # a runaway, injected
     for _ in range(20):
         clock.t += 0.005
         r.tick()

@@ -1,0 +1,233 @@
+"""The kernel's data, by name: numba records over numpy structured arrays.
+
+The fused kernel holds no Python object, so it takes three structured arrays whose
+fields it reads by name (numba compiles a field access to a fixed offset, as fast as
+an index into a flat array):
+
+- ``STATE``: one record, everything that carries over from one control period to the
+  next. ``state.master``, ``state.slave`` and ``state.robot`` (the operator robot of
+  experiment 1) are :data:`PLANT_STATE` records, so a line of the kernel reads
+  ``state.slave.x``.
+- ``PARAMS``: one record made from :class:`~core.params.SimParams`, group by group and
+  field by field with the same names (``params.controller.y1``,
+  ``params.master.mass_kg``); strings become their index in the allowed choices, and
+  ``params.derived`` holds what the kernel would otherwise recompute every call (the
+  sigmas, the discrete poles of the lags, the environment and operator codes).
+- ``SAMPLE``: one output sample; the channels are its fields, documented in
+  :data:`CHANNEL_DOC` (the one list of channels the API, CSV and charts read).
+
+Every field is 8 bytes, so a record is also a flat float64 vector (``flat_index``):
+that is how :mod:`core.linearize` perturbs the state.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .environments import ENVIRONMENTS
+from .operators import OPERATORS
+
+F8, I8, U8 = np.float64, np.int64, np.uint64
+
+PLANT_STATE = np.dtype([
+    ("x", F8),        # true position [m]
+    ("v", F8),        # true velocity [m/s]
+    ("x_enc", F8),    # encoder reading [m]
+    ("v_est", F8),    # pseudo-derivative velocity [m/s]
+    ("z_dob", F8),    # DOB low-pass state [N]
+    ("z_rfob", F8),   # RFOB low-pass state [N]
+    ("u", F8),        # motor force command k_n i_ref after saturation [N]
+    ("f_dis", F8),    # DOB estimate of the disturbance f_d, eq. (6) [N]
+    ("f", F8),        # RFOB estimate of the reaction force, eq. (9) [N]
+    ("yank", F8),     # the yank the controller uses [N/s]
+    ("q", F8), ("qd", F8), ("qdd", F8),                    # alpha-beta-gamma filter, eqs. 34-39
+    ("lp_prev", F8), ("lp1", F8), ("lp2", F8), ("lp3", F8),  # Euler + 3rd-order low-pass
+], align=True)
+
+STATE = np.dtype([
+    ("step", I8),          # control periods since reset: the index of the next sample
+    ("master", PLANT_STATE),
+    ("slave", PLANT_STATE),
+    ("robot", PLANT_STATE),  # experiment 1's operator robot (used by the "robot" operator)
+    ("target_cmd", F8),    # hand target as commanded (mouse, script) [m]
+    ("target", F8),        # hand target after the hand's lag [m]
+    ("hammer_t0", F8),     # start of the hammering script [s]
+    ("nail_depth", F8),    # [m]
+    ("fault", I8),         # divergence-guard code (core.guard.FAULTS), 0: none
+    ("fault_step", I8),
+], align=True)
+
+# (name, description with unit): the one list of output channels.
+CHANNEL_DOC: dict[str, str] = {
+    "t": "time [s]",
+    "x_m": "master position, encoder [m]",
+    "x_s": "slave position, encoder [m]",
+    "v_m": "master velocity, pseudo-derivative [m/s]",
+    "v_s": "slave velocity, pseudo-derivative [m/s]",
+    "f_m": "master reaction force, RFOB (eq. 9), + against +x [N]",
+    "f_s": "slave reaction force, RFOB (eq. 9), + against +x [N]",
+    "yank_m": "master yank, filtered [N/s]",
+    "yank_s": "slave yank, filtered [N/s]",
+    "f_op": "true operator force on the master, + in +x [N]",
+    "f_env": "true environment force on the slave, + against +x [N]",
+    "nail_depth": "nail depth in the wood [m]",
+    "target": "operator hand target, after the hand's lag [m]",
+    "u_m": "master motor force command k_n i_ref after saturation [N]",
+    "u_s": "slave motor force command k_n i_ref after saturation [N]",
+}
+CHANNELS: tuple[str, ...] = tuple(CHANNEL_DOC)
+SAMPLE = np.dtype([(c, F8) for c in CHANNELS], align=True)
+N_CHANNELS = len(CHANNELS)
+
+DERIVED = np.dtype([
+    ("sigma1", F8), ("sigma2", F8), ("sigma3", F8),  # eqs. (32)-(33)
+    ("w2", F8),            # force D gain in use: 0 in P force control (one code path)
+    ("dt", F8),            # physics sub-step [s]
+    ("a_v_master", F8), ("a_v_slave", F8), ("a_v_robot", F8),  # pseudo-derivative poles
+    ("a_dis", F8), ("a_reac", F8),  # 1 - exp(-g T) of the DOB and RFOB
+    ("a_lp", F8),          # pole of the Euler baseline's low-pass stages
+    ("a_target", F8),      # 1 - exp(-T / tau) of the hand's lag
+    ("environment", I8),   # index in core.environments.ENVIRONMENTS
+    ("operator", I8),      # index in core.operators.OPERATORS
+], align=True)
+
+
+def _group_dtype(cls) -> np.dtype:
+    """A record with one 8-byte field per dataclass field: float, int, or the index of a
+    string in the class's CHOICES."""
+    out = []
+    inst = cls()
+    for f in dataclasses.fields(cls):
+        v = getattr(inst, f.name)
+        out.append((f.name, I8 if isinstance(v, (int, str)) and not isinstance(v, float) else F8))
+    return np.dtype(out, align=True)
+
+
+def _params_dtype() -> np.dtype:
+    from .params import SimParams
+
+    out = []
+    inst = SimParams()
+    for f in dataclasses.fields(SimParams):
+        v = getattr(inst, f.name)
+        if dataclasses.is_dataclass(v):
+            out.append((f.name, _group_dtype(type(v))))
+        else:
+            out.append((f.name, I8 if isinstance(v, int) else F8))
+    out.append(("derived", DERIVED))
+    return np.dtype(out, align=True)
+
+
+PARAMS = _params_dtype()
+
+
+def _records(n: int, dtype: np.dtype) -> np.recarray:
+    # a recarray reads by attribute in Python too (``S[0].slave.x``), which is also what
+    # lets the kernel run as plain Python with NUMBA_DISABLE_JIT; numba types it as the
+    # plain structured array
+    return np.zeros(int(n), dtype).view(np.recarray)
+
+
+def new_state(n: int = 1) -> np.recarray:
+    """A zeroed state array (the kernel takes a one-record array; sweeps take n)."""
+    return _records(n, STATE)
+
+
+def new_params(n: int = 1) -> np.recarray:
+    """A zeroed parameter array (fill it with :func:`pack`)."""
+    return _records(n, PARAMS)
+
+
+def new_samples(n: int) -> np.recarray:
+    """An output array of n samples."""
+    return _records(n, SAMPLE)
+
+
+def _fill_group(rec, obj) -> None:
+    choices = getattr(type(obj), "CHOICES", {})
+    for f in dataclasses.fields(obj):
+        v = getattr(obj, f.name)
+        rec[f.name] = choices[f.name].index(v) if f.name in choices else v
+
+
+def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -> np.ndarray:
+    """Fill (or create) the one-record parameter array from a SimParams, the slave's
+    environment and who acts on the master (names from ENVIRONMENTS, OPERATORS)."""
+    if P is None:
+        P = new_params()
+    rec = P[0]
+    for f in dataclasses.fields(params):
+        v = getattr(params, f.name)
+        if dataclasses.is_dataclass(v):
+            _fill_group(rec[f.name], v)
+        else:
+            rec[f.name] = v
+    T = params.T_s
+    c, o = params.controller, params.observers
+    d = rec["derived"]
+    d["sigma1"], d["sigma2"], d["sigma3"] = c.sigmas
+    d["w2"] = c.w2 if c.force_control == "PD" else 0.0
+    d["dt"] = T / params.substeps
+    d["a_v_master"] = math.exp(-params.master.velocity_cutoff_radps * T)
+    d["a_v_slave"] = math.exp(-params.slave.velocity_cutoff_radps * T)
+    d["a_v_robot"] = math.exp(-params.robot.velocity_cutoff_radps * T)
+    d["a_dis"] = 1.0 - math.exp(-o.g_dis_radps * T)
+    d["a_reac"] = 1.0 - math.exp(-o.g_reac_radps * T)
+    d["a_lp"] = math.exp(-params.filter.lp_cutoff_radps * T)
+    d["a_target"] = 1.0 - math.exp(-T / params.operator.hand_target_tau_s)
+    d["environment"] = ENVIRONMENTS.index(environment)
+    d["operator"] = OPERATORS.index(operator)
+    flat = P.view(F8)
+    assert np.all(np.isfinite(flat[_FLOAT_SLOTS_P])), "pack: non-finite parameter"
+    return P
+
+
+def plant_record(plant) -> np.recarray:
+    """A one-record array of a PlantParams, as the kernel's ``params.master`` holds it."""
+    P = _records(1, PARAMS.fields["master"][0])
+    _fill_group(P[0], plant)
+    return P
+
+
+def flat_index(dtype: np.dtype, path: str) -> int:
+    """Index of a dotted field (``"slave.x"``) in the record viewed as float64s."""
+    offset = 0
+    dt = dtype
+    for part in path.split("."):
+        sub, off = dt.fields[part][:2]
+        offset += off
+        dt = sub
+    if dt.itemsize != 8:
+        raise ValueError(f"{path!r}: not a scalar field")
+    return offset // 8
+
+
+def leaf_paths(dtype: np.dtype, prefix: str = "") -> list[str]:
+    """Every scalar field of a record, dotted, in layout order."""
+    out = []
+    for name in dtype.names:
+        sub = dtype.fields[name][0]
+        if sub.names:
+            out += leaf_paths(sub, f"{prefix}{name}.")
+        else:
+            out.append(prefix + name)
+    return out
+
+
+def _float_slots(dtype) -> np.ndarray:
+    return np.array([flat_index(dtype, p) for p in leaf_paths(dtype)
+                     if _leaf_dtype(dtype, p) == F8], dtype=np.int64)
+
+
+def _leaf_dtype(dtype, path):
+    dt = dtype
+    for part in path.split("."):
+        dt = dt.fields[part][0]
+    return dt
+
+
+_FLOAT_SLOTS_P = _float_slots(PARAMS)
+assert STATE.itemsize % 8 == 0 and PARAMS.itemsize % 8 == 0 and SAMPLE.itemsize % 8 == 0
