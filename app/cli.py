@@ -33,7 +33,8 @@ def summary(r) -> dict:
     """Short figures of a run: peaks, settling, final state, nail depth."""
     from core import metrics
 
-    s = {"scenario": r.scenario, "force_control": r.force_control, "duration_s": len(r.t) * 1e-4,
+    T = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.0
+    s = {"scenario": r.scenario, "force_control": r.force_control, "duration_s": len(r.t) * T,
          "peak_f_env_N": float(r.f_env.max()), "peak_f_s_N": float(r.f_s.max()),
          "peak_abs_f_m_N": float(abs(r.f_m).max()), "final_x_m_mm": float(r.x_m[-1] * 1e3),
          "final_x_s_mm": float(r.x_s[-1] * 1e3), "nail_depth_mm": float(r.nail_depth[-1] * 1e3),
@@ -95,7 +96,7 @@ def _serve_args(p) -> None:
     p.add_argument("--port", type=int, default=8000, help="FastAPI port (the page and the API)")
     p.add_argument("--viser-port", type=int, default=8080, help="viser (3D scene) port")
     p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS))
-    p.add_argument("--force-control", default="PD", choices=["P", "PD"])
+    p.add_argument("--force-control", default="PD", choices=list(core.FORCE_CONTROL_MODES))
     p.add_argument("--open", action="store_true", help="open a browser")
 
 
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="one headless simulation; prints a summary")
     r.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS))
-    r.add_argument("--force-control", default="PD", choices=["P", "PD"])
+    r.add_argument("--force-control", default="PD", choices=list(core.FORCE_CONTROL_MODES))
     r.add_argument("--duration", type=float, default=2.0, help="seconds of simulated time")
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override, e.g. --set w2=10 --set slave.mass_kg=0.5 "

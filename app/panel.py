@@ -21,9 +21,9 @@ import viser.uplot as uplot
 
 import core
 from core import CHANNELS
+from core.envelope import minmax_envelope
 from core.simulation import samples_csv
 
-from .ring import minmax_envelope
 from .runner import Runner
 
 log = logging.getLogger("yanksim.panel")
@@ -70,8 +70,19 @@ SLIDERS = (
 )
 
 # Yank-filter bandwidth presets: Table I's beta, gamma scaled by s and s^2 (the filter's
-# poles scale by s). Table I's rate estimate is 2.3 Hz wide; see `yanksim reproduce`.
-FILTER_PRESETS = {f"Table I x{k} ({2.3 * k:.0f} Hz)" if k > 1 else "Table I (2.3 Hz)": k
+# poles scale by s). The bandwidth shown is |s| of the filter's slow pole pair, exact.
+TABLE_I_FILTER = core.FilterParams()
+
+
+def _filter_bandwidth_hz(k: float) -> float:
+    from core.linearize import abg_poles
+
+    f = TABLE_I_FILTER
+    s = abg_poles(f.alpha, f.beta * k, f.gamma * k * k, core.SimParams().T_s)[1]
+    return float(abs(s[np.argmax(s.imag)]) / (2 * math.pi))
+
+
+FILTER_PRESETS = {(f"Table I x{k}" if k > 1 else "Table I") + f" ({_filter_bandwidth_hz(k):.1f} Hz)": k
                   for k in (1, 3, 10, 30)}
 
 
@@ -246,15 +257,18 @@ class Panel:
     @staticmethod
     def _preset_name(p: core.SimParams) -> str:
         for name, k in FILTER_PRESETS.items():
-            if math.isclose(p.filter.beta, 5e-4 * k, rel_tol=1e-6) and \
-                    math.isclose(p.filter.gamma, 2e-6 * k * k, rel_tol=1e-6):
+            f = TABLE_I_FILTER
+            if (math.isclose(p.filter.alpha, f.alpha)
+                    and math.isclose(p.filter.beta, f.beta * k, rel_tol=1e-6)
+                    and math.isclose(p.filter.gamma, f.gamma * k * k, rel_tol=1e-6)):
                 return name
         return "custom"
 
     def _apply_preset(self, event) -> None:
         k = FILTER_PRESETS.get(self.preset.value)
         if k is not None:
-            self.runner.set_params(alpha=0.5, beta=5e-4 * k, gamma=2e-6 * k * k)
+            f = TABLE_I_FILTER
+            self.runner.set_params(alpha=f.alpha, beta=f.beta * k, gamma=f.gamma * k * k)
 
     def _export(self, event) -> None:
         data = self.runner.recording(float(self.rec_seconds.value))

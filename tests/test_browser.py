@@ -220,7 +220,7 @@ def test_the_api_docs_render_offline(server, browser):
 def test_a_filter_preset_scales_beta_and_gamma(server, page):
     pg, frame = page
     frame.get_by_label("Yank filter bandwidth").click()
-    frame.get_by_role("option", name="Table I x10 (23 Hz)").click()
+    frame.get_by_role("option", name="Table I x10 (22.7 Hz)").click()
     t = time.monotonic()
     while time.monotonic() - t < 5:
         f = server.client.get("/api/params").json()["params"]

@@ -1,0 +1,59 @@
+"""A min/max envelope: decimate a signal for drawing without losing its extremes.
+
+A chart a few hundred pixels wide cannot show 40,000 samples, and plain subsampling
+drops a 100 us impact spike. :func:`minmax_envelope` splits the samples into equal
+columns and keeps, for each, its smallest and largest value in the order they occur,
+each at its own time: a one-sample spike always survives, and the decimated curve
+goes up and down as the signal did.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def minmax_envelope(x, ys, columns: int) -> tuple[np.ndarray, np.ndarray]:
+    """Decimate rows ``ys`` (series x samples) over ``x`` to at most ``2 * columns`` points.
+
+    Parameters
+    ----------
+    x : (n,) array
+        The abscissa, non-decreasing (time).
+    ys : (m, n) array
+        The series.
+    columns : int
+        The number of columns; each keeps two samples (its min and max).
+
+    Returns
+    -------
+    x_dec : (2 columns,) array
+        For each column, its first and last sample times (shared by every series, so
+        the abscissa is monotonic; an extreme is drawn at most one column away).
+    ys_dec : (m, 2 columns) array
+        Each series' min and max per column, in the order they occur in the column.
+        NaNs are ignored; a column of NaNs only stays NaN. If n <= 2 columns, the
+        input is returned unchanged. When n is not a multiple of the column width the
+        oldest few samples are dropped (at most one column's worth minus one).
+    """
+    x = np.asarray(x, dtype=float)
+    ys = np.atleast_2d(np.asarray(ys, dtype=float))
+    n = x.shape[0]
+    if n <= 2 * columns:
+        return x, ys
+    k = n // columns
+    start = n - k * columns
+    blocks = ys[:, start:].reshape(ys.shape[0], columns, k)
+    nan = np.isnan(blocks)
+    lo = np.where(nan, np.inf, blocks).argmin(axis=2)
+    hi = np.where(nan, -np.inf, blocks).argmax(axis=2)
+    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
+    cols = np.arange(columns)
+    out_y = np.empty((ys.shape[0], 2 * columns))
+    for i in range(ys.shape[0]):
+        out_y[i, 0::2] = blocks[i, cols, first[i]]
+        out_y[i, 1::2] = blocks[i, cols, second[i]]
+    tx = x[start:].reshape(columns, k)
+    out_x = np.empty(2 * columns)
+    out_x[0::2] = tx[:, 0]
+    out_x[1::2] = tx[:, -1]
+    return out_x, out_y
