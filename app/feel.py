@@ -1,0 +1,142 @@
+"""The feel feed: a small websocket of the app's own page (``/ws/feel``) for what viser
+cannot do, sound and the gamepad (they need browser JavaScript, and viser's HTML
+elements run no scripts).
+
+Server to page, at ``FEED_HZ``: the contact as the page needs it to sound it and rumble
+it (``static/feel.js``):
+
+- ``f``: the true contact force on the slave now [N] (``f_env``), ``f_max``: its largest
+  value since the last message (so a 1 ms impact between two messages is not lost);
+- ``impacts``: every contact onset since the last message, each with its peak yank
+  [N/s] (the RFOB force's filtered derivative, the quantity the paper is about), its
+  peak force [N] and ``wall_ms``, the wall-clock time (Unix ms) at which the simulation
+  reached it: the page compares it with its own clock to measure the latency;
+- ``hum_hz``: the frequency of the contact's ringing, measured from the force itself
+  (zero crossings of f_s about its mean while in contact, last 0.3 s of simulated time);
+- ``t``, ``mode``, ``contact``.
+
+Page to server: ``{"target_m": x}`` (the gamepad's stick or trigger, at the browser's
+frame rate, through the same command path as the mouse) and ``{"release": true}``.
+A refused target gets ``{"error": "..."}`` back and changes nothing.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import math
+import time
+
+import numpy as np
+
+import core
+
+FEED_HZ = 60.0
+HUM_WINDOW_S = 0.3
+CH = {c: i for i, c in enumerate(core.CHANNELS)}
+_TOUCH_N = 1e-9  # true force above which the slave touches
+
+
+def hum_frequency(t: np.ndarray, f_s: np.ndarray, f_env: np.ndarray) -> float:
+    """Ringing frequency [Hz] of the slave force while in contact: half the zero
+    crossings of f_s about its mean per second; 0 if not in contact or too few."""
+    touching = f_env > _TOUCH_N
+    if len(t) < 3 or not np.all(touching):
+        return 0.0
+    d = f_s - np.mean(f_s)
+    crossings = np.count_nonzero(np.signbit(d[1:]) != np.signbit(d[:-1]))
+    span = float(t[-1] - t[0])
+    return 0.5 * crossings / span if span > 0 and crossings >= 2 else 0.0
+
+
+class FeelFeed:
+    """Turns the runner's full-rate samples into feel messages (one per call to
+    :meth:`message`); reads only the samples new since the previous call and keeps the
+    last ``HUM_WINDOW_S`` of them for the hum."""
+
+    def __init__(self, runner):
+        self.runner = runner
+        self._t_last = -math.inf
+        self._touch_last = False
+        self._tail = np.empty((3, 0))  # t, f_s, f_env of the last HUM_WINDOW_S
+
+    def message(self) -> dict:
+        """The next message: what happened since the previous one."""
+        view = self.runner.view
+        now_wall = time.time()
+        t_now = float(view.state.get("t", 0.0))
+        speed = float(view.speed) or 1.0
+        T = view.params.T_s
+        msg = {"t": t_now, "mode": view.force_control, "f": float(view.state.get("f_env", 0.0)),
+               "f_max": 0.0, "contact": False, "impacts": [], "hum_hz": 0.0, "wall_ms": 1e3 * now_wall}
+        if t_now < self._t_last:  # the run restarted (reset, scenario): start over
+            self._t_last, self._touch_last, self._tail = -math.inf, False, np.empty((3, 0))
+        since = t_now - self._t_last + 2 * T if math.isfinite(self._t_last) else HUM_WINDOW_S
+        data = self.runner.samples(min(1.0, since))
+        if data.shape[1] == 0:
+            return msg
+        new = data[:, data[CH["t"]] > self._t_last]
+        if new.shape[1] == 0:
+            return msg
+        tn, fn, yn = new[CH["t"]], new[CH["f_env"]], new[CH["yank_s"]]
+        msg["f"] = float(fn[-1])
+        msg["contact"] = bool(fn[-1] > _TOUCH_N)
+        msg["f_max"] = float(np.max(fn))
+        touch = fn > _TOUCH_N
+        prev = np.r_[self._touch_last, touch[:-1]]
+        onsets = np.nonzero(touch & ~prev)[0]
+        ends = np.r_[onsets[1:], len(tn)]
+        for i, j in zip(onsets, ends, strict=True):
+            seg = slice(i, min(j, i + int(0.02 / T) + 1))  # its first 20 ms
+            msg["impacts"].append({
+                "t": float(tn[i]), "yank_peak": float(np.max(np.abs(yn[seg]))),
+                "f_peak": float(np.max(fn[seg])),
+                # the wall clock when the simulation was at that sample
+                "wall_ms": 1e3 * (now_wall - (t_now - float(tn[i])) / speed)})
+        self._touch_last = bool(touch[-1])
+        self._t_last = float(tn[-1])
+        tail = np.hstack([self._tail, np.vstack([tn, new[CH["f_s"]], fn])])
+        self._tail = tail[:, tail[0] >= tn[-1] - HUM_WINDOW_S]
+        msg["hum_hz"] = hum_frequency(*self._tail)
+        return msg
+
+
+def add_feel_route(app, runner, origin_ok=lambda origin: True) -> None:
+    """Register ``/ws/feel`` on a FastAPI app; ``origin_ok(origin)`` decides whether a
+    page's websocket may connect (the server's Host/Origin policy)."""
+    from fastapi import WebSocket, WebSocketDisconnect
+
+    @app.websocket("/ws/feel")
+    async def feel(ws: WebSocket):
+        """The feel feed (see app.feel): contact for sound and rumble, gamepad targets in."""
+        if not origin_ok(ws.headers.get("origin")):
+            await ws.close(code=1008)
+            return
+        await ws.accept()
+        feed = FeelFeed(runner)
+
+        async def receive():
+            while True:
+                text = await ws.receive_text()
+                try:
+                    msg = json.loads(text) if len(text) < 1024 else None
+                    if not isinstance(msg, dict):
+                        raise ValueError("a message must be a JSON object under 1 KB")
+                    if "target_m" in msg:
+                        x = msg["target_m"]
+                        if isinstance(x, bool) or not isinstance(x, (int, float)):
+                            raise ValueError(f"target_m={x!r}: must be a number")
+                        await asyncio.to_thread(runner.set_operator_target, float(x))
+                except (ValueError, TimeoutError) as e:
+                    await ws.send_text(json.dumps({"error": str(e)}))
+
+        reader = asyncio.create_task(receive())
+        try:
+            while not reader.done():
+                msg = await asyncio.to_thread(feed.message)
+                await asyncio.wait_for(ws.send_text(json.dumps(msg)), timeout=1.0)
+                await asyncio.sleep(1.0 / FEED_HZ)
+        except (WebSocketDisconnect, asyncio.TimeoutError, RuntimeError):
+            pass  # a client gone, or one that stopped reading: drop it
+        finally:
+            reader.cancel()
