@@ -1,8 +1,9 @@
 """Performance figures of a run, with the normalisation of each percentage stated.
 
-- settling_time: time after ``t0`` from which y stays within +-band*|final - y(t0)|
-  of its final value (``final`` defaults to the mean of the last 10 % of the run; if
-  y(t0) = final, the band is relative to the largest excursion instead).
+- settling_time: time after ``t0`` from which y stays within +-band*scale of its final
+  value (``final`` defaults to the mean of the last 10 % of the run, ``scale`` to the
+  step |final - y(t0)|; if y(t0) = final, to the largest excursion instead). The one
+  settling-time routine of the project.
 - steady_state_error_pct: 100 |mean(y + ref_sign*ref)| / |mean(ref)| over the last
   ``window`` fraction of the run: the residual of action = reaction when y = f_s and
   ref = f_m (e_f = f_m + f_s), relative to the force applied.
@@ -28,20 +29,26 @@ def _final(y, final):
     return float(np.mean(y[-n:]))
 
 
-def settling_time(t, y, band: float = 0.05, final: float | None = None, t0: float | None = None) -> float:
-    """Seconds from t0 (default t[0]) until y stays inside the band; nan if it never does."""
+def settling_time(t, y, band: float = 0.05, final: float | None = None, t0: float | None = None,
+                  scale: float | None = None) -> float:
+    """Seconds from t0 (default t[0]) until y stays inside final +- band*scale; nan if it
+    is still outside at the last sample (or there is no sample from t0 on).
+
+    scale defaults to the step taken, |final - y(t0)|; a signal that starts at its final
+    value (e.g. an error that returns to 0) is judged against its largest excursion."""
     t = np.asarray(t)
     y = np.asarray(y)
     t0 = float(t[0]) if t0 is None else float(t0)
+    if not np.isfinite(t0):
+        return float("nan")
     sel = t >= t0
     t, y = t[sel], y[sel]
     if len(y) == 0:
         return float("nan")
     yf = _final(y, final)
-    # the band is relative to the step taken; a signal that starts at its final value
-    # (e.g. an error that returns to 0) is judged against its largest excursion
-    scale = abs(yf - y[0]) or abs(yf) or float(np.max(np.abs(y - yf)))
-    tol = band * scale
+    if scale is None:
+        scale = abs(yf - y[0]) or abs(yf) or float(np.max(np.abs(y - yf)))
+    tol = band * float(scale)
     outside = np.nonzero(np.abs(y - yf) > tol)[0]
     if len(outside) == 0:
         return 0.0

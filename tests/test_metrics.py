@@ -23,6 +23,26 @@ def test_settling_time_of_an_excursion_that_returns_to_zero():
     assert np.abs(y[t >= ts - 1e-3]).max() > 0.05 * y.max()
 
 
+def test_settling_time_against_a_given_scale():
+    # an excursion that decays from 1 to 0: within 5 % of a peak of 1 after ln(20) tau
+    t = np.arange(0, 2, 1e-4)
+    tau = 0.1
+    y = np.exp(-t / tau)
+    ts = metrics.settling_time(t, y, band=0.05, final=0.0, scale=1.0)
+    assert ts == pytest.approx(tau * np.log(20), abs=2e-4)
+    # the same band taken relative to twice the peak is reached a time tau ln 2 earlier
+    ts = metrics.settling_time(t, y, band=0.05, final=0.0, scale=2.0)
+    assert ts == pytest.approx(tau * np.log(10), abs=2e-4)
+
+
+def test_settling_time_is_nan_when_it_cannot_be_said():
+    t = np.arange(0, 1, 1e-3)
+    never = np.sin(40 * t)
+    assert np.isnan(metrics.settling_time(t, never, band=0.05, final=0.0, scale=1.0))
+    assert np.isnan(metrics.settling_time(t, t, t0=float("nan")))  # no contact, no clock
+    assert np.isnan(metrics.settling_time(t, t, t0=2.0))  # no sample after t0
+
+
 def test_overshoot_of_a_second_order_step():
     t = np.arange(0, 5, 1e-4)
     z, wn = 0.3, 10.0
