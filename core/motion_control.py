@@ -104,7 +104,70 @@ def simulate_motion_control(x_ref, T: float = 1e-4, substeps: int = 10, mass_kg:
 
 
 def snr(estimate, truth) -> float:
-    """Eq. (43): rms(u) / rms(n) with u the noise-free signal and n = w - u the noise."""
+    """Eq. (43): rms(u) / rms(n) with u the noise-free signal and n = w - u the noise
+    (inf when there is no noise at all)."""
     u = np.asarray(truth, float)
     n = np.asarray(estimate, float) - u
-    return float(np.sqrt(np.mean(u * u)) / np.sqrt(np.mean(n * n)))
+    rn = float(np.sqrt(np.mean(n * n)))
+    return float(np.sqrt(np.mean(u * u))) / rn if rn > 0 else math.inf
+
+
+# -- Fig. 2: the yank SNR of both differentiators --------------------------------------------
+SNR_WARMUP_S = 1.0  # the filters start from zero: the first second is not scored
+
+
+def fig2_reference(duration: float, T: float = 1e-4) -> tuple[np.ndarray, np.ndarray]:
+    """(t, x_ref): a smooth 'arbitrary' reference pressing the spring at x_e = 0,
+    3 mm + 2 mm sin(pi t) + 1 mm sin(2.6 pi t) [m]."""
+    t = np.arange(int(round(duration / T))) * T
+    return t, 0.003 + 0.002 * np.sin(2 * np.pi * 0.5 * t) + 0.001 * np.sin(2 * np.pi * 1.3 * t)
+
+
+def yank_snrs(ref, clean: dict, sigma: float, cutoffs=(1000.0,), T: float = 1e-4, seed: int = 1):
+    """Eq. (43) SNRs of the yank estimates when white noise of std ``sigma`` [m] per sample
+    is added to the reference; returns (snrs, noisy run).
+
+    ``clean`` is the noise-free run (:func:`simulate_motion_control` of ``ref``). Keys:
+    ``abg`` and ``euler_<wc>`` score the estimate against the *true* noise-free yank
+    k_e x' (eq. 12); ``*_same_estimator`` against the same estimator in the noise-free
+    run (only the noise counts, not the lag). Scored after SNR_WARMUP_S."""
+    from .filters import euler_lowpass_derivative
+
+    rng = np.random.default_rng(seed)
+    noisy = simulate_motion_control(ref + sigma * rng.standard_normal(len(ref)), T=T)
+    s = slice(int(round(SNR_WARMUP_S / T)), None)
+    truth = clean["yank_true"][s]
+    out = {"abg": snr(noisy["yank_abg"][s], truth),
+           "abg_same_estimator": snr(noisy["yank_abg"][s], clean["yank_abg"][s])}
+    for wc in cutoffs:
+        y = euler_lowpass_derivative(noisy["f_hat"], T, wc)
+        yc = euler_lowpass_derivative(clean["f_hat"], T, wc)
+        out[f"euler_{wc:.0f}"] = snr(y[s], truth)
+        out[f"euler_{wc:.0f}_same_estimator"] = snr(y[s], yc[s])
+    return out, noisy
+
+
+def calibrate_noise(ref, clean: dict, target_snr: float, cutoff: float = 1000.0, T: float = 1e-4,
+                    bracket=(1e-6, 1e-2), rtol: float = 1e-3, max_iter: int = 40) -> dict:
+    """The noise std sigma [m] at which the baseline (Euler + LP at ``cutoff``) has SNR
+    ``target_snr``: bisection in log sigma on the bracket (the SNR falls as sigma grows).
+    Returns {"sigma_m", "snr" at sigma, "converged": the bracket shrank below rtol
+    relative, "iterations"}; ValueError if the target is not inside the bracket."""
+    key = f"euler_{cutoff:.0f}"
+
+    def f(sigma):
+        return yank_snrs(ref, clean, sigma, (cutoff,), T)[0][key]
+
+    lo, hi = bracket
+    if not (f(lo) > target_snr > f(hi)):
+        raise ValueError(f"target_snr={target_snr!r}: not between the SNRs at sigma = {lo:g} and {hi:g} m")
+    it = 0
+    while hi / lo - 1.0 > rtol and it < max_iter:
+        mid = math.sqrt(lo * hi)
+        if f(mid) > target_snr:
+            lo = mid
+        else:
+            hi = mid
+        it += 1
+    sigma = math.sqrt(lo * hi)
+    return {"sigma_m": sigma, "snr": f(sigma), "converged": hi / lo - 1.0 <= rtol, "iterations": it}

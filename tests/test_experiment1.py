@@ -1,0 +1,71 @@
+"""core.experiment1: the operator models of experiment 1, and figures that do not hinge on
+an encoder count edge."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core
+from core import experiment1 as e1
+
+
+def test_the_robot_force_loop_is_its_closed_form():
+    # master held (a 1e5 kg master barely moves): the force-controlled robot on its link is
+    # m s^2 + K_f d_l s + K_f k_l (OperatorParams' docstring), driven to F_ref = 5.8 N
+    f = e1.robot_force_loop()
+    o, m = core.SimParams().operator, core.SimParams().robot.mass_kg
+    assert f["omega_n"] == pytest.approx(math.sqrt(o.robot_force_gain * o.robot_link_stiffness_Npm / m))
+    assert f["fit_rel_rms"] < 1e-2 and f["final_N"] == pytest.approx(5.8, rel=1e-3)
+    assert f["s_measured"].real == pytest.approx(f["s_closed_form"].real, rel=0.01)
+    assert f["s_measured"].imag == pytest.approx(f["s_closed_form"].imag, rel=0.01)
+    # a stiffer link, a faster loop: the model follows its parameters
+    g = e1.robot_force_loop(core.SimParams().replace(robot_link_stiffness_Npm=8e4))
+    assert g["s_measured"].imag == pytest.approx(g["s_closed_form"].imag, rel=0.02)
+    assert g["omega_n"] == pytest.approx(2.0 * f["omega_n"])
+
+
+@pytest.mark.parametrize("name", list(e1.OPERATOR_MODELS))
+def test_every_operator_model_holds_the_slave_on_the_wall_with_5_8_N(name):
+    m = e1.OPERATOR_MODELS[name]
+    r = core.simulate(m.scenario(), "PD", duration=2.0, params=m.sim_params())
+    assert r.fault == ""
+    assert np.mean(r.f_op[-3000:]) == pytest.approx(5.8, rel=0.01)  # the true operator force
+    assert np.mean(r.f_env[-3000:]) == pytest.approx(5.8, rel=0.01)  # the true wall force
+
+
+def test_walls_shift_by_fractions_of_a_count():
+    p = core.SimParams()
+    w = e1.wall_shifts(p, 4)
+    assert np.allclose(np.diff(w), p.slave.encoder_m / 4) and w[0] == p.environment.wall_m
+    with pytest.raises(ValueError, match="shifts=0"):
+        e1.wall_shifts(p, 0)
+
+
+def test_compare_reports_medians_ranges_and_the_winner():
+    c = e1.compare(e1.OPERATOR_MODELS["force_source"], shifts=4, duration=1.5)
+    for mode in ("P", "PD"):
+        s = c[mode]["settling_5pct_s"]
+        assert s["of"] == 4 and s["reached"] == 4 and s["min"] <= s["median"] <= s["max"]
+        assert c[mode]["faults"] == 0
+    tp, tpd = c["P"]["settling_5pct_s"]["median"], c["PD"]["settling_5pct_s"]["median"]
+    assert c["ratio_P_over_PD"] == pytest.approx(tp / tpd)
+    assert c["winner"] == ("PD" if tp > tpd else "P")
+    overlap = not (c["P"]["settling_5pct_s"]["min"] > c["PD"]["settling_5pct_s"]["max"]
+                   or c["PD"]["settling_5pct_s"]["min"] > c["P"]["settling_5pct_s"]["max"])
+    assert c["clear"] == (not overlap)
+
+
+def test_a_figure_not_reached_in_every_run_has_no_median():
+    s = e1._summary([0.3, math.nan, 0.4])
+    assert math.isnan(s["median"]) and (s["reached"], s["of"]) == (2, 3)
+    assert (s["min"], s["max"]) == (0.3, 0.4)
+
+
+@pytest.mark.parametrize("mode", ["P", "PD"])
+def test_force_errors_follow_eq_25_not_w2(mode):
+    # a slave force constant 5 % above nominal is a disturbance the RFOB attributes to the
+    # wall: the estimates still balance, the true wall force is 5 % off, in P as in PD
+    e = e1.force_errors(mode, duration=2.0)
+    assert e["fault"] == "" and e["sse_kt_pct"] < 0.01
+    assert e["true_error_kt_pct"] == pytest.approx(5.0, rel=0.01)
