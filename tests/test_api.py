@@ -71,7 +71,7 @@ def test_stepping_in_chunks_equals_one_run():
     assert np.array_equal(joined, one.array())
 
 
-def test_sweep_equals_simulate_and_runs_the_grid():
+def test_sweep_runs_the_grid_and_equals_simulate():
     s = core.sweep("wall", {"w2": [0.0, 5.0], "wall_stiffness_Npm": [1e4, 1e5]}, duration=0.5,
                    channels=("f_s", "x_s"))
     assert s.data.shape == (4, 2, 5000) and len(s.runs) == 4
@@ -80,6 +80,16 @@ def test_sweep_equals_simulate_and_runs_the_grid():
     assert np.array_equal(s.channel("f_s")[3], ref.f_s)
     d = core.sweep("wall", {"w2": [5.0]}, duration=0.5, channels=("x_s",), decimate=10)
     assert np.array_equal(d.data[0, 0], ref.x_s[::10])
+
+
+@pytest.mark.parametrize("mode", ["P", "PD"])
+def test_sweep_applies_the_scenarios_events_as_simulate_does(mode):
+    # drag: the hand target jumps +20 mm at 0.1 s; both drivers must apply it at period 1000
+    s = core.sweep("drag", {"hand_stiffness_Npm": [200.0, 400.0]}, force_control=mode, duration=1.0)
+    for i, k in enumerate((200.0, 400.0)):
+        ref = core.simulate("drag", mode, duration=1.0, hand_stiffness_Npm=k)
+        assert np.array_equal(s.data[i], ref.array())  # every channel, sample for sample
+    assert s.channel("x_m")[0, -1] == pytest.approx(0.02, abs=2e-3)  # it moved: the event happened
 
 
 @pytest.mark.parametrize("value,reason", [(float("nan"), "non-finite state"),

@@ -5,14 +5,14 @@ import pytest
 
 import core
 from core.controller import error_roots
-from tests.fitting import fit_damped_sine, fit_two_exponentials
+from core.linearize import fit_damped_sine, fit_real_modes
 
 
 @pytest.mark.parametrize("mode", ["P", "PD"])
 def test_position_error_decays_with_the_roots_of_eq_27(mode):
     # e_p'' = a_m - a_s = -(w1 e_p' + y1 e_p): force terms cancel, so any operator works.
     r = core.simulate("free", mode, duration=0.3, x_m0=0.01, x_s0=0.0)
-    slow, fast = fit_two_exponentials(r.t, r.x_m - r.x_s)
+    slow, fast = fit_real_modes(r.t, r.x_m - r.x_s).rates
     r1, r2 = error_roots(3000.0, 200.0)
     assert slow == pytest.approx(r1, rel=0.03)
     assert fast == pytest.approx(r2, rel=0.06)
@@ -25,7 +25,7 @@ SPRING_KW = dict(hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
 
 def test_p_force_error_oscillates_undamped_as_eq_28_with_w2_zero():
     r = core.simulate(SPRINGS, "P", duration=3.0, **SPRING_KW)
-    sigma, omega = fit_damped_sine(r.t[::20], (r.f_m + r.f_s)[::20])
+    sigma, omega = fit_damped_sine(r.t[::20], (r.f_m + r.f_s)[::20]).rates
     assert omega == pytest.approx(np.sqrt(75.0), rel=0.03)
     assert abs(sigma) < 0.5  # the only damping is the observers' lag
 
@@ -33,7 +33,7 @@ def test_p_force_error_oscillates_undamped_as_eq_28_with_w2_zero():
 def test_pd_force_error_decays_with_the_roots_of_eq_28():
     # A yank filter fast enough for 8 rad/s (Table I's is ~2 Hz wide, see the report).
     r = core.simulate(SPRINGS, "PD", duration=3.0, alpha=0.5, beta=0.01, gamma=1e-4, **SPRING_KW)
-    sigma, omega = fit_damped_sine(r.t[::20], (r.f_m + r.f_s)[::20])
+    sigma, omega = fit_damped_sine(r.t[::20], (r.f_m + r.f_s)[::20]).rates
     root = error_roots(75.0, 5.0)[0]
     assert sigma == pytest.approx(root.real, rel=0.15)
     assert omega == pytest.approx(root.imag, rel=0.03)
@@ -118,7 +118,22 @@ def test_every_scenario_stays_finite_for_5_s(scenario, mode):
     r = core.simulate(scenario, mode, duration=5.0)
     assert len(r) == 50_000 and r.fault == ""
     assert np.all(np.isfinite(r.array()))
-    assert np.max(np.abs(r.u_m)) <= 10.0 and np.max(np.abs(r.u_s)) <= 10.0  # saturation
+
+
+def test_the_actuator_saturates_at_its_limit_and_the_plant_feels_only_that():
+    # a 1 N limit on the master: the drag asks for more, so the command sits at the limit,
+    # never beyond, and the master accelerates no faster than 1 N (+ the hand) allows; its
+    # motor, which gives the free master its 4 kg feel, cannot hold the hand back as hard
+    lim = 1.0
+    r = core.simulate("drag", "PD", duration=0.4, **{"master.force_limit_N": lim})
+    free = core.simulate("drag", "PD", duration=0.4)
+    assert np.max(np.abs(free.u_m)) > 2 * lim  # unsaturated, the drag needs more than the limit
+    assert np.max(np.abs(r.u_m)) == lim and np.count_nonzero(np.abs(r.u_m) == lim) > 100
+    m = core.SimParams().master.mass_kg
+    acc = (r.v_m[200:] - r.v_m[:-200]) / 0.02  # over 20 ms: the encoder's counts averaged out
+    hand = np.max(np.abs(r.f_op))
+    assert np.max(np.abs(acc)) < 1.1 * (lim + hand) / m
+    assert np.max(r.x_m[:2500]) > 1.1 * np.max(free.x_m[:2500])
 
 
 def test_mode_switch_leaves_the_state_untouched():

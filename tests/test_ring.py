@@ -30,6 +30,7 @@ def test_envelope_never_drops_a_one_sample_spike():
     assert len(xd) == 600 and yd.shape == (1, 600)
     assert yd.max() == 80.0 and yd.min() == -55.0
     assert np.all(np.diff(xd) >= 0)
-    # short series pass through untouched
+    # short series pass through untouched: the same values, not even copied
     xs, ys = minmax_envelope(x[:500], y[None, :500], 300)
-    assert xs is x[:500] or np.array_equal(xs, x[:500])
+    assert np.array_equal(xs, x[:500]) and np.array_equal(ys, y[None, :500])
+    assert np.shares_memory(xs, x) and np.shares_memory(ys, y)
