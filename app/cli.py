@@ -77,7 +77,7 @@ def cmd_bench(a) -> int:
 def cmd_reproduce(a) -> int:
     from . import reproduce
 
-    return reproduce.run(out=a.out, quick=a.quick)
+    return reproduce.run(out=a.out, readme=a.readme)
 
 
 def cmd_serve(a) -> int:
@@ -123,7 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.set_defaults(fn=cmd_bench)
     rp = sub.add_parser("reproduce", help="regenerate the paper's figures and tables beside ours")
     rp.add_argument("--out", default="reproduction", help="directory for PNGs, results.json, results.md")
-    rp.add_argument("--quick", action="store_true", help="short version (what the tests run)")
+    rp.add_argument("--readme", default="auto", help="README whose Results block to rewrite ('auto': the "
+                    "repository's, when --out is its docs/results; '' for none)")
     rp.set_defaults(fn=cmd_reproduce)
     return p
 
