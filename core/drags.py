@@ -46,8 +46,8 @@ def wall_drag_metrics(r) -> dict:
     *true* wall force f_env, and the number of contacts."""
     on = M.contact_onsets(r.f_env, r.t)
     t0 = float(on[0]) if len(on) else float("nan")
-    return {"force_overshoot_pct": M.overshoot_pct(r.f_s, start=0.0),
-            "force_settling_5pct_s": M.settling_time(r.t, r.f_s, band=0.05, t0=t0),
-            "final_f_s_N": float(np.mean(r.f_s[-max(1, len(r) // 10):])),
-            "peak_f_s_N": float(np.max(r.f_s)), "peak_f_env_true_N": float(np.max(r.f_env)),
+    return {"force_overshoot_rfob_pct": M.overshoot_pct(r.f_s, start=0.0),
+            "force_settling_rfob_5pct_s": M.settling_time(r.t, r.f_s, band=0.05, t0=t0),
+            "final_f_s_rfob_N": float(np.mean(r.f_s[-max(1, len(r) // 10):])),
+            "peak_f_s_rfob_N": float(np.max(r.f_s)), "peak_f_env_true_N": float(np.max(r.f_env)),
             "contacts": int(len(on))}
