@@ -73,6 +73,10 @@ def _med(s: dict, nd: int = 3) -> str:
     return f"{fmt(s['median'], nd)} [{fmt(s['min'], nd)}, {fmt(s['max'], nd)}]"
 
 
+def _abg(f: dict) -> str:
+    return f"alpha {f['alpha']:g}, beta {f['beta']:g}, gamma {f['gamma']:g}"
+
+
 def _mode_pair(e: dict) -> str:
     return f"{fmt_c(e['s'])}, {fmt(e['zeta'])}"
 
@@ -418,18 +422,24 @@ def section_drag(R) -> list[str]:
 def section_roots(R) -> list[str]:
     ro = R["roots"]
     L = ["## Eqs. (27)-(28): designed vs measured roots", "",
-         "| case | designed | fit to simulation | linearised |", "|---|---|---|---|",
+         "| case | designed | fit to simulation | fit's relative rms residual | linearised |",
+         "|---|---|---|---|---|",
          f"| e_p, P (eq. 27) | {ro['designed_position'][0]:.2f}, {ro['designed_position'][1]:.2f} | "
          f"{ro['position_fit_P'][0]:.2f}, {ro['position_fit_P'][1]:.2f} | "
+         f"{ro['position_fit_P_rel_rms']:.2g} | "
          f"{ro['position_linearised'][0]:.2f}, {ro['position_linearised'][1]:.2f} |",
          f"| e_p, PD (eq. 27) | {ro['designed_position'][0]:.2f}, {ro['designed_position'][1]:.2f} | "
-         f"{ro['position_fit_PD'][0]:.2f}, {ro['position_fit_PD'][1]:.2f} | (same) |"]
+         f"{ro['position_fit_PD'][0]:.2f}, {ro['position_fit_PD'][1]:.2f} | "
+         f"{ro['position_fit_PD_rel_rms']:.2g} | (same) |"]
     for name, lab in (("P", "e_f, P (w2 = 0)"),
-                      ("PD_fast", f"e_f, PD, filter x{ro['fast_filter_scale']:g}"),
+                      ("PD_fast", f"e_f, PD, fast filter ({_abg(ro['fast_filter'])})"),
                       ("PD_tableI", "e_f, PD, Table I filter")):
         e = ro[f"force_{name}"]
-        L.append(f"| {lab} | {fmt_c(e['designed'])} | {fmt_c(e['fit'])} | {fmt_c(e['linearised'])} |")
+        L.append(f"| {lab} | {fmt_c(e['designed'])} | {fmt_c(e['fit'])} | {e['fit_rel_rms']:.2g} | "
+                 f"{fmt_c(e['linearised'])} |")
     red = [complex(*v) for v in ro["force_PD_tableI"]["reduced_model"]]
+    ef = [ro[f"force_{n}"]["fit_rel_rms"] for n in ("P", "PD_fast", "PD_tableI")]
+    rr = f"{min(ef):.2f}-{max(ef):.2f}"
     fp = [complex(*v) for v in R["fig2"]["abg_poles_s"]]
     slow = max(fp, key=lambda v: v.imag)
     L += ["", "Reduced model of the PD force loop with the yank filter in it: s^2 + w2 s G(s) + y2 = 0, "
@@ -440,7 +450,8 @@ def section_roots(R) -> list[str]:
           f"{fmt(red[1])} (zeta {-red[1].real / abs(red[1]):.2f}), which is the lightly damped mode the e_f "
           f"fit "
           "sees. roots.png (C) follows both pairs over the filter's bandwidth scale "
-          "(beta x s, gamma x s^2).", ""]
+          f"(beta x s, gamma x s^2). The e_f fits leave {rr} of the signal's rms as residual: the encoder's "
+          "counts make the RFOB forces chatter around the decaying oscillation.", ""]
     return L
 
 
@@ -483,7 +494,7 @@ def conclusions(R) -> list[str]:
     n = d["P"]["settling_2pct_s"]["of"]
     return [
         f"**What reproduces: the controller design itself.** The measured position-error roots match "
-        f"eq. (27) within {100 * ep:.0f} %, and with a {ro['fast_filter_scale']:g}x faster yank filter the "
+        f"eq. (27) within {100 * ep:.0f} %, and with a fast yank filter ({_abg(ro['fast_filter'])}) the "
         f"force-error roots match eq. (28) within {100 * ef:.0f} %. Table I's alpha-beta-gamma filter is "
         f"only "
         f"{abs(fp) / 2 / math.pi:.1f} Hz wide (poles s = {fmt(fp)}); in the PD force loop that resonance "
@@ -560,7 +571,7 @@ def readme_block(R, figdir: str) -> str:
          f"| eq. 27 | position-error roots (P; PD the same) | {ro['designed_position'][0]:.1f}, "
          f"{ro['designed_position'][1]:.1f} (designed) | {ro['position_fit_P'][0]:.1f}, "
          f"{ro['position_fit_P'][1]:.1f} (fit) |",
-         f"| eq. 28 | force-error roots, P / PD filter x{ro['fast_filter_scale']:g} / PD Table I filter | "
+         "| eq. 28 | force-error roots, P / PD fast filter / PD Table I filter | "
          f"{fmt_c(ro['force_P']['designed'])} / {fmt_c(ro['force_PD_fast']['designed'])} (designed) | "
          f"{fmt_c(ro['force_P']['fit'])} / {fmt_c(ro['force_PD_fast']['fit'])} / "
          f"{fmt_c(ro['force_PD_tableI']['fit'])} |",

@@ -52,7 +52,7 @@ PAPER = {
 # the spring-spring set-up of eq. (28): hand 200 N/m = k_em, spring 100 N/m = k_es
 SPRING_KW = dict(hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
 SPRINGS = core.Scenario("springs", "spring", "hand", x_m0=0.04, x_s0=0.04)
-FAST_FILTER_SCALE = 20.0  # eq. (28)'s fit with a filter fast enough for 8 rad/s
+FAST_FILTER = {"alpha": 0.5, "beta": 0.01, "gamma": 1e-4}  # fast enough for eq. (28)'s 8 rad/s
 CONFIG = {
     "fig2_s": 8.0, "fig2_sigmas_m": [1e-4, 3e-4, 1e-3], "fig2_cutoffs_radps": [159.0, 1000.0, 2000 * math.pi],
     "exp1_s": experiment1.DURATION_S, "exp1_shifts": experiment1.SHIFTS, "exp2_s": 7.0,
@@ -229,7 +229,7 @@ def roots(cfg, outdir: Path, prog: Progress) -> dict:
                                   for r in res["designed_position"]]  # the nearest real modes
     res["position_equilibrium"] = {"residual": eq.residual, "iterations": eq.iterations}
     prog.step("eq. 27: fits")
-    fast = contact_modes.scaled_filter(FAST_FILTER_SCALE)
+    fast = FAST_FILTER
     cases = (("P", "P", {}, complex(0, math.sqrt(c.y2))),
              ("PD_fast", "PD", fast, force_loop.designed_root()),
              ("PD_tableI", "PD", {}, force_loop.designed_root()))
@@ -253,7 +253,7 @@ def roots(cfg, outdir: Path, prog: Progress) -> dict:
     res["force_root_vs_filter_scale"] = {"scale": cont["scale"], "converged": cont["converged"],
                                          "force_root": [_c(v) for v in cont["force_root"]],
                                          "filter_root": [_c(v) for v in cont["filter_root"]]}
-    res["fast_filter_scale"] = FAST_FILTER_SCALE
+    res["fast_filter"] = FAST_FILTER
     prog.step("eq. 28: fits")
     res["png"] = figures.roots(outdir, traces, res)
     prog.step("roots: figure")

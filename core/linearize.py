@@ -92,12 +92,6 @@ def _flat(a) -> np.ndarray:
     return a.view(np.ndarray).view(np.float64)
 
 
-def _plain(a) -> np.ndarray:
-    # a recarray reads fields by attribute but copies and dispatches ~10x slower: the
-    # difference loops below work on plain structured arrays (the same memory layout)
-    return a.view(np.ndarray)
-
-
 @njit(cache=True)
 def _periods(S, flat, P, out, out_flat, base, idx, X, Y, Z):
     """For each row r of X: the state ``base`` with base[idx] = X[r], advanced one period;
