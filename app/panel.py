@@ -66,7 +66,9 @@ SLIDERS = (
                lambda p: p.operator.hand_stiffness_Npm),
     SliderSpec("log10 wall stiffness [N/m]", "wall_stiffness_Npm", 1, 6, 0.1,
                lambda p: p.environment.wall_stiffness_Npm, log10=True,
-               hint="the wall scenario's steel is 1e5 N/m; PD helps most on softer walls"),
+               hint="small force steps, Table I filter: PD settles faster on 178-1.8e3 and 5.6e4-1e6 N/m, "
+                    "slower on 17.8-100 and 5.6e3-3.2e4 N/m; a 10x filter is unstable on 3.2e4-5.6e4 N/m "
+                    "(yanksim reproduce)"),
 )
 
 # Yank-filter bandwidth presets: Table I's beta, gamma scaled by s and s^2 (the filter's
