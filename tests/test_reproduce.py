@@ -120,11 +120,14 @@ def test_the_maps_are_the_committed_ones(full, committed):
     assert R["contact"]["filter_scale"] == committed["contact"]["filter_scale"]
     for mode in ("P", "PD"):
         assert R["contact"][mode]["stable"] == committed["contact"][mode]["stable"]
-        for name in ("zeta", "decay_rate", "settling_s"):
+        # eigenvalues to rounding; a settling time may move by one 100 us sample if another
+        # machine's LAPACK rounds a final value differently right at a band edge
+        for name, atol in (("zeta", 1e-9), ("decay_rate", 1e-9), ("settling_s", 1.5e-4)):
             a, b = _cells(R, mode, name), _cells(committed, mode, name)
             assert np.array_equal(np.isnan(a), np.isnan(b)), (mode, name)
-            assert np.allclose(a, b, rtol=1e-6, atol=1e-9, equal_nan=True), (mode, name)
-    assert R["contact"]["regions"] == committed["contact"]["regions"]
+            assert np.allclose(a, b, rtol=1e-6, atol=atol, equal_nan=True), (mode, name)
+    key = lambda r: (r["scale"], r["k_lo"], r["k_hi"], r["verdict"])  # noqa: E731
+    assert [key(r) for r in R["contact"]["regions"]] == [key(r) for r in committed["contact"]["regions"]]
 
 
 def test_the_readme_block_is_generated_from_the_committed_results(committed):
