@@ -72,6 +72,7 @@ class Progress:
         self.t0 = time.perf_counter()
 
     def step(self, label: str) -> None:
+        """Advance the bar by one step and redraw it with ``label``."""
         self.done = min(self.total, self.done + 1)
         n = self.width * self.done // self.total
         bar = "#" * n + "." * (self.width - n)
@@ -89,6 +90,7 @@ def _c(z) -> list[float]:
 
 # -- 1. Fig. 2 -----------------------------------------------------------------------------
 def fig2(cfg, outdir: Path, prog: Progress) -> dict:
+    """Fig. 2 / eq. (43): the noise calibration, the SNR grid and the figure."""
     T = core.SimParams().T_s
     f = core.SimParams().filter
     t, ref = motion_control.fig2_reference(cfg["fig2_s"], T)
@@ -117,6 +119,7 @@ def fig2(cfg, outdir: Path, prog: Progress) -> dict:
 
 # -- 2. Fig. 5: experiment 1 -----------------------------------------------------------------
 def exp1(cfg, outdir: Path, prog: Progress) -> dict:
+    """Fig. 5: experiment 1 under every operator model, force errors, the robot's loop, the figure."""
     table = experiment1.operator_table(shifts=cfg["exp1_shifts"], duration=cfg["exp1_s"])
     prog.step("Fig. 5: operator models")
     runs = {m: core.simulate("wall", m, duration=cfg["exp1_s"]) for m in ("P", "PD")}
@@ -135,6 +138,7 @@ def exp1(cfg, outdir: Path, prog: Progress) -> dict:
 
 # -- 3. Fig. 6 / Table II: experiment 2 --------------------------------------------------------
 def exp2(cfg, outdir: Path, prog: Progress) -> dict:
+    """Fig. 6 / Table II: experiment 2's phase errors and figures."""
     runs = {m: core.simulate("nail", m, duration=cfg["exp2_s"]) for m in ("P", "PD")}
     res = {m: experiment2.metrics(r) for m, r in runs.items()}
     c = core.SimParams().controller
@@ -158,6 +162,7 @@ def _cells_json(cmap, mode):
 
 
 def contact(cfg, outdir: Path, prog: Progress) -> dict:
+    """The contact maps, their nonlinear check (small and large steps), regions, figure."""
     lo, hi, step = cfg["map_log10_k"]
     ks = 10.0 ** np.arange(lo, hi + 1e-9, step)
     scales = np.asarray(cfg["map_scales"], float)
@@ -195,6 +200,7 @@ def _check_json(points, step_fraction) -> dict:
 
 # -- 5. drags ---------------------------------------------------------------------------------------
 def drag(cfg, outdir: Path, prog: Progress) -> dict:
+    """The free drag and the drag into the wall, P and PD."""
     runs = {(w, m): core.simulate(drags.DRAG_INTO_WALL if w else "drag", m, duration=cfg["drag_s"])
             for w in (False, True) for m in ("P", "PD")}
     res = {("wall_" if w else "free_") + m: (drags.wall_drag_metrics(r) if w else drags.free_drag_metrics(r))
@@ -213,6 +219,7 @@ def _modes_at(params, scenario, settle_steps):
 
 
 def roots(cfg, outdir: Path, prog: Progress) -> dict:
+    """Eqs. (27)-(28): fits, linearised modes, the reduced force loop and its continuation."""
     c = core.SimParams().controller
     res = {"designed_position": [float(r) for r in error_roots(c.y1, c.w1)]}
     traces = {}
@@ -324,6 +331,10 @@ def run(out="reproduction", readme: str | None = "auto") -> int:
     if target is not None:
         report.write_readme_block(target, saved, outdir)
     prog.step("results.json, results.md")
+    for key, what in (("check", "small step"), ("check_large", "large step")):
+        c = saved["contact"][key]
+        print(f"linear map vs the nonlinear kernel, {what} ({100 * c['step_fraction']:g} %): "
+              f"{report.agreement_words(c['agreement'])}", file=sys.stderr)
     print(f"wrote {outdir}/results.md, results.json and the figures in {R['runtime_s']:.1f} s"
           + (f"; the Results block of {target}" if target else ""), file=sys.stderr)
     return 0

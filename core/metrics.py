@@ -68,6 +68,7 @@ def steady_state_error_pct(y, ref, window: float = 0.2, ref_sign: float = 1.0) -
 
 
 def overshoot_pct(y, start: float | None = None, final: float | None = None) -> float:
+    """100 (peak - final) / |final - start| in the direction of travel (0 if none; nan if no travel)."""
     y = np.asarray(y)
     y0 = float(y[0]) if start is None else float(start)
     yf = _final(y, final)
