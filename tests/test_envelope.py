@@ -40,6 +40,7 @@ def test_short_series_pass_through_and_uneven_lengths_drop_the_oldest():
     y = np.cos(x)[None, :]
     xs, ys = minmax_envelope(x, y, 300)
     assert np.array_equal(xs, x) and np.array_equal(ys, y)
+    assert np.shares_memory(xs, x) and np.shares_memory(ys, y)  # not even copied
     x = np.arange(1001.0)
     xd, yd = minmax_envelope(x, x[None, :], 100)
     assert xd[0] == 1.0 and xd[-1] == 1000.0  # sample 0 dropped, the newest kept
