@@ -46,7 +46,9 @@ def test_the_robot_force_loop_has_the_closed_form_roots():
     wn = math.sqrt(o.robot_force_gain * o.robot_link_stiffness_Npm / m)
     zeta = o.robot_force_gain * o.robot_link_damping_Nspm / (2 * math.sqrt(m * o.robot_force_gain
                                                                            * o.robot_link_stiffness_Npm))
-    sigma, omega = fit_damped_sine(r.t[10:], r.f_op[10:], sigma_range=(-200, 0), omega_range=(50, 600))
+    fit = fit_damped_sine(r.t[10:], r.f_op[10:], sigma_range=(-200, 0), omega_range=(50, 600))
+    assert fit.converged
+    sigma, omega = fit.rates
     assert sigma == pytest.approx(-zeta * wn, rel=0.02)
     assert omega == pytest.approx(wn * math.sqrt(1 - zeta * zeta), rel=0.02)
 
