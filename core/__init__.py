@@ -7,7 +7,19 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 >>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
 """
 
-from . import controller, environments, filters, guard, metrics, observers, operators, plant, records
+from . import (
+    batch,
+    controller,
+    designs,
+    environments,
+    filters,
+    guard,
+    metrics,
+    observers,
+    operators,
+    plant,
+    records,
+)
 from .controller import FORCE_CONTROL_MODES
 from .environments import ENVIRONMENTS
 from .operators import OPERATORS
@@ -23,12 +35,13 @@ from .params import (
 from .records import CHANNEL_DOC, CHANNELS
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
-from .sweep import sweep
+from .sweep import StudyInterrupted, study, sweep
 
 __all__ = [
     "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
     "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
     "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
-    "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",
+    "Result", "Simulation", "simulate", "StudyInterrupted", "study", "sweep", "batch", "controller",
+    "designs", "environments", "filters",
     "guard", "metrics", "observers", "operators", "plant", "records",
 ]
