@@ -125,6 +125,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="reproduction", help="directory for PNGs, results.json, results.md")
     rp.add_argument("--quick", action="store_true", help="short version (what the tests run)")
     rp.set_defaults(fn=cmd_reproduce)
+    from . import sweep_cli  # `yanksim sweep` lives in its own module
+
+    sweep_cli.add_parser(sub)
     return p
 
 

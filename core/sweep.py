@@ -465,6 +465,8 @@ def study(scenario, design, metrics=tuple(METRICS), force_control: str = "PD",
     :class:`StudyInterrupted` whose ``.result`` is the Dataset of the finished runs.
     Bad input raises ValueError before anything runs.
     """
+    import xarray  # noqa: F401  (before the runs: a missing package fails now, not after)
+
     job, d, runs = _prepare(scenario, design, force_control, duration, params, metrics, traces,
                             decimate, batch, kernel)
     try:
