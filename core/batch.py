@@ -58,10 +58,18 @@ _FP_OP = re.compile(r"^\s+v?(?:add|sub|mul|div|sqrt|min|max|fmadd\w*|fmsub\w*|cm
 
 def vector_report(dispatcher=advance_batch) -> dict:
     """Count the packed (SIMD, ``*pd``) and scalar (``*sd``) double-precision arithmetic
-    instructions in the machine code of a compiled numba dispatcher (every signature it
-    has). All scalar means the compiler did not vectorise across lanes."""
+    instructions in the machine code of a numba dispatcher, for every signature it has
+    been called with. Code loaded from numba's cache cannot be inspected, so the same
+    Python function is compiled afresh, uncached, with the same options (a few seconds
+    for the kernel). All scalar means the compiler did not vectorise across lanes."""
+    if not dispatcher.signatures:
+        raise ValueError(f"{dispatcher.__name__}: call it once first (no compiled signature)")
+    fresh = njit(**{k: v for k, v in dispatcher.targetoptions.items()
+                    if k not in ("cache", "nopython")})(dispatcher.py_func)
+    for sig in dispatcher.signatures:
+        fresh.compile(sig)
     counts: Counter = Counter()
-    for asm in dispatcher.inspect_asm().values():
+    for asm in fresh.inspect_asm().values():
         for line in asm.splitlines():
             m = _FP_OP.match(line)
             if m:
