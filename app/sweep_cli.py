@@ -27,13 +27,13 @@ _AXIS_RULE = "must be NAME=v1,v2,... or NAME=lo:hi:N or NAME=lo:hi:log:N"
 _RANGE_RULE = "must be NAME=lo:hi or NAME=lo:hi:log"
 
 
-def _number(text: str, item: str, what: str) -> float:
+def _number(text: str, where: str, what: str) -> float:
     try:
         v = float(text)
     except ValueError:
-        raise ValueError(f"{item!r}: {what}={text!r} must be a number") from None
+        raise ValueError(f"{where}: {what}={text!r} must be a number") from None
     if not math.isfinite(v):
-        raise ValueError(f"{item!r}: {what}={text!r} must be finite")
+        raise ValueError(f"{where}: {what}={text!r} must be finite")
     return v
 
 
@@ -76,8 +76,8 @@ def parse_axis(item: str) -> tuple[str, list]:
             lo, hi, n, log = parts[0], parts[1], parts[3], True
         else:
             raise ValueError(f"--grid {item!r}: {_AXIS_RULE}")
-        lo_v = _number(lo, f"--grid {item}", "lo")
-        hi_v = _number(hi, f"--grid {item}", "hi")
+        lo_v = _number(lo, f"--grid {item!r}", "lo")
+        hi_v = _number(hi, f"--grid {item!r}", "hi")
         if not n.isdigit() or int(n) < 1:
             raise ValueError(f"--grid {item!r}: N={n!r} must be an integer >= 1")
         try:
@@ -107,8 +107,8 @@ def parse_range(item: str):
     parts = spec.strip().split(":")
     if not sep or not name or len(parts) not in (2, 3) or (len(parts) == 3 and parts[2] != "log"):
         raise ValueError(f"--sample {item!r}: {_RANGE_RULE}")
-    lo = _number(parts[0], f"--sample {item}", "lo")
-    hi = _number(parts[1], f"--sample {item}", "hi")
+    lo = _number(parts[0], f"--sample {item!r}", "lo")
+    hi = _number(parts[1], f"--sample {item!r}", "hi")
     try:
         return name, Range(lo, hi, log=len(parts) == 3)
     except ValueError as e:
