@@ -66,9 +66,12 @@ def test_a_latin_hypercube_at_every_grid_cell_with_fixed_parameters(tmp_path):
     (["--grid", "w2=1", "--out", "x.csv"], "--out 'x.csv': must end in .nc"),
     ([], "give at least one --grid NAME=... or --sample NAME=lo:hi"),
 ])
-def test_bad_arguments_exit_2_naming_the_value_and_the_rule(args, message, tmp_path):
-    p = yanksim("sweep", "--duration", "0.1", *args)
-    assert p.returncode == 2 and "yanksim: error: " in p.stderr and message in p.stderr, p.stderr
+def test_bad_arguments_exit_2_naming_the_value_and_the_rule(args, message, capsys):
+    from app.cli import main
+
+    assert main(["sweep", "--duration", "0.1", *args]) == 2  # in-process: main() is what the script runs
+    err = capsys.readouterr().err
+    assert err.startswith("yanksim: error: ") and message in err, err
 
 
 def test_ctrl_c_stops_and_keeps_the_finished_runs(tmp_path):
