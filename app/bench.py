@@ -3,7 +3,11 @@
 Figures: control steps per second (each with ``substeps`` physics sub-steps) for every
 scenario in P and PD, single-threaded; the same kernel as plain Python (numba's JIT
 disabled, in a subprocess) on a short run, and the ratio; JIT time cold (empty cache)
-and from the on-disk cache; and the scaling of :func:`core.sweep` over threads.
+and from the on-disk cache; the batched kernel (core.batch) against the single-run
+kernel on the same sweep, one thread, repeats interleaved, with the count of packed
+(SIMD) and scalar instructions the compiler made of it; and studies (core.study) in
+process on 1 and 2 threads and on a Dask LocalCluster of 1 and 2 worker processes,
+with the load average of the machine (other users' work) before and after.
 """
 
 from __future__ import annotations
@@ -58,21 +62,104 @@ def kernel_rate(scenario: str, mode: str, steps: int = 200_000, repeats: int = 3
     return best
 
 
-def sweep_scaling(runs: int = 16, duration: float = 2.0) -> dict:
-    import numba
+def _study_grid(runs: int) -> dict:
+    """A wall study of ``runs`` runs: w2 x wall stiffness (4 stiffnesses)."""
+    return {"w2": [float(v) for v in np.linspace(0, 20, max(1, runs // 4))],
+            "wall_stiffness_Npm": [1e4, 1e5, 3e5, 1e6]}
+
+
+def batch_vs_single(runs: int = 32, duration: float = 1.0, batch: int = 8, repeats: int = 3,
+                    report_vectorisation: bool = True) -> dict:
+    """Kernel time only (parameters packed once, outside the clock) of the same runs
+    advanced by core.kernel.advance_scripted run by run and by core.batch.advance_batch
+    in lanes of ``batch``, one thread; repeats alternate, the ratio is per repeat."""
+    import core
+    from core.batch import advance_batch, vector_report
+    from core.kernel import advance_scripted
+    from core.sweep import run_params
+
+    changes = core.designs.grid(_study_grid(runs)).runs()
+    n = int(round(duration / core.SimParams().T_s))
+    S0, P = core.records.new_state(len(changes)), core.records.new_params(len(changes))
+    for i, kw in enumerate(changes):
+        sim = core.Simulation(run_params(core.SimParams(), kw), "wall", buffer=1)
+        S0[i], P[i] = sim.S[0], sim.P[0]
+    steps, targets = sim.script
+    out = np.zeros((batch, n), core.records.SAMPLE).view(np.recarray)
+
+    def single():
+        S = S0.copy()
+        for i in range(len(changes)):
+            advance_scripted(S[i:i + 1], P[i:i + 1], out[i % batch], 0, n, steps, targets)
+
+    def batched():
+        S = S0.copy()
+        for lo in range(0, len(changes), batch):
+            advance_batch(S[lo:lo + batch], P[lo:lo + batch], out[:len(S[lo:lo + batch])], 0, n,
+                          steps, targets)
+
+    single_w = S0[:1].copy()
+    advance_scripted(single_w, P[:1], out[0], 0, 10, steps, targets)  # compile/load both
+    advance_batch(S0[:1].copy(), P[:1], out[:1], 0, 10, steps, targets)
+    rates: dict = {"single": [], "batch": []}
+    for _ in range(repeats):
+        for name, fn in (("single", single), ("batch", batched)):
+            t = time.perf_counter()
+            fn()
+            rates[name].append(len(changes) * n / (time.perf_counter() - t))
+    res = {"runs": len(changes), "steps_per_run": n, "lanes": batch,
+           "single_steps_per_s": max(rates["single"]), "batch_steps_per_s": max(rates["batch"]),
+           "ratios": [b / s for b, s in zip(rates["batch"], rates["single"], strict=True)]}
+    res["ratio_median"] = float(np.median(res["ratios"]))
+    if report_vectorisation:
+        res["instructions"] = vector_report(advance_batch)
+    return res
+
+
+def _load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def study_scaling(runs: int = 256, duration: float = 4.0, repeats: int = 2) -> dict:
+    """Wall time of one study (settling metric) in process on 1 and 2 threads and on a
+    Dask LocalCluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no
+    dashboard); configurations alternate within each repeat; best of ``repeats``."""
+    import json as _json
+
+    from distributed import Client, LocalCluster
 
     import core
 
-    grid = {"w2": list(np.linspace(0, 20, runs // 4)), "wall_stiffness_Npm": [1e4, 1e5, 3e5, 1e6]}
-    core.sweep("wall", grid, duration=0.01, channels=("f_s",))  # compile
-    res = {}
-    for th in range(1, numba.config.NUMBA_NUM_THREADS + 1):
-        numba.set_num_threads(th)
-        t = time.perf_counter()
-        core.sweep("wall", grid, duration=duration, channels=("f_s",))
-        dt = time.perf_counter() - t
-        res[th] = {"seconds": dt, "steps_per_s": runs * duration / 1e-4 / dt}
-    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    grid = _study_grid(runs)
+    n_runs = core.designs.grid(grid).n_runs
+    kw = {"metrics": ("settling",), "duration": duration}
+    res: dict = {"runs": n_runs, "duration_s": duration, "load_before": _load()}
+    clusters = {w: LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                dashboard_address=None) for w in (1, 2)}
+    try:
+        clients = {w: Client(c) for w, c in clusters.items()}
+        for c in clients.values():
+            core.study("wall", {"w2": [1.0, 2.0]}, client=c, duration=0.01, block=1)  # load the kernel
+        configs = {"threads_1": {"threads": 1}, "threads_2": {"threads": 2},
+                   "dask_workers_1": {"client": clients[1]}, "dask_workers_2": {"client": clients[2]}}
+        times: dict = {k: [] for k in configs}
+        loads = {}
+        for _ in range(repeats):
+            for name, extra in configs.items():
+                t = time.perf_counter()
+                ds = core.study("wall", grid, **kw, **extra)
+                times[name].append(time.perf_counter() - t)
+                if name == "dask_workers_2":
+                    loads = _json.loads(ds.attrs["kernel_loads"])
+        for name, ts in times.items():
+            res[name] = {"seconds": min(ts), "runs_per_s": n_runs / min(ts), "all_seconds": ts}
+        res["dask_2_over_1"] = res["dask_workers_1"]["seconds"] / res["dask_workers_2"]["seconds"]
+        res["threads_2_over_1"] = res["threads_1"]["seconds"] / res["threads_2"]["seconds"]
+        res["dask_2_workers_kernel_loads"] = loads
+    finally:
+        for c in clusters.values():
+            c.close()
+    res["load_after"] = _load()
     return res
 
 
@@ -97,7 +184,9 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     jit_wall = kernel_rate("wall", "PD", steps)
     report["jit_over_python"] = jit_wall / report["python_steps_per_s"]
     report["real_time_factor_single_thread"] = jit_wall * core.SimParams().T_s
-    report["sweep"] = sweep_scaling(8 if quick else 32, 0.5 if quick else 4.0)
+    report["batch_vs_single"] = batch_vs_single(8 if quick else 32, 0.2 if quick else 2.0,
+                                                repeats=2 if quick else 5, report_vectorisation=not quick)
+    report["study_scaling"] = None if quick else study_scaling()
     if as_json:
         print(json.dumps(report, indent=2))
     else:
@@ -114,7 +203,24 @@ def _print(r: dict) -> None:
     print(f"JIT / plain Python (wall, PD, same run): {r['jit_over_python']:,.0f}x")
     print(f"JIT compile: cold {r['jit_cold_s']:.2f} s, from cache {r['jit_cached_s']:.2f} s "
           f"(import {r['import_s']:.2f} s)")
-    base = r["sweep"][1]["seconds"]
-    for th, v in r["sweep"].items():
-        print(f"sweep, {th} thread(s): {v['seconds']:.3f} s, {v['steps_per_s'] / 1e6:.2f} M steps/s, "
-              f"speed-up {base / v['seconds']:.2f}x")
+    b = r["batch_vs_single"]
+    print(f"batched kernel, {b['runs']} wall runs of {b['steps_per_run']} steps, {b['lanes']} lanes, one "
+          f"thread: {b['batch_steps_per_s'] / 1e6:.2f} M steps/s vs single-run kernel "
+          f"{b['single_steps_per_s'] / 1e6:.2f}: ratio {b['ratio_median']:.2f} (per repeat "
+          + ", ".join(f"{x:.2f}" for x in b["ratios"]) + ")")
+    if "instructions" in b:
+        i = b["instructions"]
+        print(f"  its machine code: {i['packed']} packed (SIMD) and {i['scalar']} scalar double "
+              "arithmetic instructions")
+    st = r["study_scaling"]
+    if st:
+        print(f"study of {st['runs']} runs x {st['duration_s']:g} s (load average before "
+              f"{st['load_before']}, after {st['load_after']}):")
+        for name in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2"):
+            v = st[name]
+            print(f"  {name:<15} {v['seconds']:7.2f} s  {v['runs_per_s']:7.1f} runs/s")
+        print(f"  2 Dask workers / 1: {st['dask_2_over_1']:.2f}x; "
+              f"2 threads / 1: {st['threads_2_over_1']:.2f}x")
+        for w, v in st["dask_2_workers_kernel_loads"].items():
+            print(f"  worker {w}: {v['blocks']} blocks, kernel compiled {v['compiled']}, "
+                  f"loaded from cache {v['loaded_from_cache']}")

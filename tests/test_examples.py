@@ -1,0 +1,34 @@
+"""Every script in examples/ runs (shortened by YANKSIM_EXAMPLE_QUICK) and does what its
+docstring says; a new numbered example is picked up without editing this file."""
+
+import ast
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = sorted((Path(__file__).resolve().parent.parent / "examples").glob("[0-9][0-9]_*.py"))
+
+
+def test_there_are_examples():
+    assert [p.name[:2] for p in EXAMPLES][:4] == ["01", "02", "03", "04"]
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.name)
+def test_example_runs_and_says_what_it_shows(path, tmp_path):
+    doc = ast.get_docstring(ast.parse(path.read_text()))
+    assert doc and len(doc) > 40, f"{path.name}: needs a docstring saying what it demonstrates"
+    env = dict(os.environ, YANKSIM_EXAMPLE_QUICK="1", MPLBACKEND="Agg")
+    p = subprocess.run([sys.executable, str(path), str(tmp_path)], capture_output=True, text=True,
+                       timeout=300, env=env, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip()
+    checks = {
+        "01_p_vs_pd_wall.py": lambda: p.stdout.count("first contact") == 2,
+        "02_sweep_plot.py": lambda: (tmp_path / "settling_vs_stiffness.png").stat().st_size > 5000,
+        "03_dask_local_cluster.py": lambda: "identical to the in-process study: True" in p.stdout,
+        "04_step_by_step.py": lambda: " P " in p.stdout and "PD" in p.stdout and "fault=none" in p.stdout,
+    }
+    assert checks.get(path.name, lambda: True)(), p.stdout
