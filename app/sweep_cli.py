@@ -18,6 +18,7 @@ finished are written (the others NaN, ``done`` = 0, ``fault`` = -1) and the exit
 from __future__ import annotations
 
 import math
+import shlex
 import signal
 import sys
 
@@ -222,6 +223,7 @@ def run(a) -> int:
         ds, interrupted = e.result, True
     finally:
         bar.close()
+    ds.attrs["command"] = command(a)
     if a.out:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # a second Ctrl-C cannot cut the file
         try:
@@ -230,6 +232,22 @@ def run(a) -> int:
             signal.signal(signal.SIGINT, previous)
     _print_summary(ds, a.out, interrupted)
     return 130 if interrupted else 0
+
+
+def command(a) -> str:
+    """The command line that makes this study (canonical order; --out, --progress and
+    where it ran left out: they do not change a number)."""
+    parts = ["yanksim", "sweep", "--scenario", a.scenario, "--force-control", a.force_control,
+             "--duration", f"{a.duration:g}"]
+    for flag, items in (("--grid", a.grid), ("--sample", a.sample), ("--set", a.set), ("--metric", a.metric)):
+        for item in items or []:
+            parts += [flag, item]
+    if a.sample:
+        runs = 100 if a.runs is None else a.runs
+        parts += ["--design", a.design, "--runs", str(runs), "--seed", str(a.seed)]
+    if a.traces:
+        parts += ["--traces", a.traces, "--decimate", str(a.decimate)]
+    return shlex.join(parts)
 
 
 def _print_summary(ds, out, interrupted: bool) -> None:

@@ -151,7 +151,8 @@ def final_nail_depth(r: Result) -> float:
 
 
 METRICS: dict[str, Metric] = {m.name: m for m in (
-    Metric("settling", force_settling, "s", force_settling.__doc__.split("\n")[0]),
+    Metric("settling", force_settling, "s", "settling time of the slave's RFOB force f_s into +-5 % "
+                                            "of its step, from the first contact"),
     Metric("settling_env", true_force_settling, "s", "settling of the true force f_env, 5 % band, "
                                                     "from the first contact"),
     Metric("overshoot", position_overshoot, "%", "master position overshoot"),
