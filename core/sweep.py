@@ -102,7 +102,8 @@ def parameter_unit(name: str) -> str:
 @dataclass(frozen=True)
 class Metric:
     """A number per run: ``fn(result) -> float`` of a :class:`core.Result`, its unit and
-    what it is. NaN where it cannot be computed (e.g. no contact)."""
+    what it is. NaN where it cannot be computed (e.g. no contact). The result's arrays
+    are views into the study's sample buffer, valid during the call: copy what you keep."""
 
     name: str
     fn: Callable
@@ -260,7 +261,8 @@ def run_block(job: Job, runs: list[dict]) -> Block:
                 traces[r, :, :tr.shape[1]] = tr
             if f:
                 continue  # a run that did not finish has no metrics: NaN
-            res = Result.from_samples(buf[i], scenario=job.scenario.name, force_control=modes[i])
+            # the channels as views into the buffer (no copy; valid while the metrics run)
+            res = Result.from_array(flat[i].T, scenario=job.scenario.name, force_control=modes[i])
             for j, m in enumerate(job.metrics):
                 v = m.fn(res)
                 if isinstance(v, bool) or not isinstance(v, (int, float, np.number)):

@@ -210,13 +210,14 @@ def test_an_interrupted_study_keeps_what_finished():
         calls.append((done, total))
         raise KeyboardInterrupt  # Ctrl-C after the first block
 
+    # 20 blocks of 2 runs on one thread: the blocks still queued when Ctrl-C comes are dropped
     with pytest.raises(StudyInterrupted) as e:
-        core.study("wall", {"w2": [0.0, 1.0, 2.0, 3.0, 4.0, 5.0]}, metrics=("peak_force",),
-                   duration=0.2, threads=1, block=2, progress=progress)
+        core.study("wall", {"w2": [float(i) for i in range(40)]}, metrics=("peak_force",),
+                   duration=1.0, threads=1, block=2, progress=progress)
     part = e.value.result
     done = part.done.values
-    assert calls[0] == (2, 6) and part.attrs["interrupted"] == 1
-    assert 2 <= done.sum() < 6 and part.attrs["runs_done"] == done.sum()
+    assert calls[0] == (2, 40) and part.attrs["interrupted"] == 1
+    assert 2 <= done.sum() < 40 and part.attrs["runs_done"] == done.sum()
     assert np.isfinite(part.peak_force.values[done]).all() and np.isnan(part.peak_force.values[~done]).all()
     assert (part.fault.values[~done] == -1).all()
 
