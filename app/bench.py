@@ -120,7 +120,7 @@ def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
-def study_scaling(runs: int = 256, duration: float = 4.0, repeats: int = 2) -> dict:
+def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> dict:
     """Wall time of one study (settling metric) in process on 1 and 2 threads and on a
     Dask LocalCluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no
     dashboard); configurations alternate within each repeat; best of ``repeats``."""
