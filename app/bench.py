@@ -13,6 +13,7 @@ with the load average of the machine (other users' work) before and after.
 from __future__ import annotations
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -116,6 +117,84 @@ def batch_vs_single(runs: int = 32, duration: float = 1.0, batch: int = 8, repea
     return res
 
 
+def period_anatomy(steps: int = 100_000, repeats: int = 3) -> dict:
+    """Where a control period's time goes: the wall (PD) kernel timed with 1 and with 10
+    physics sub-steps (repeats alternate, best of each); with t(n) = a + b n, b is one
+    sub-step of the three plants and 10 b / t(10) the physics' share of a period."""
+    import core
+    from core.kernel import advance
+
+    out = core.records.new_samples(steps)
+    best = {1: math.inf, 10: math.inf}
+    for _ in range(repeats):
+        for n_sub in best:
+            sim = core.Simulation(core.SimParams(substeps=n_sub), "wall", buffer=1)
+            t = time.perf_counter()
+            advance(sim.S, sim.P, out, 0, steps)
+            best[n_sub] = min(best[n_sub], (time.perf_counter() - t) / steps)
+    b = (best[10] - best[1]) / 9
+    return {"ns_per_period_1_substep": best[1] * 1e9, "ns_per_period_10_substeps": best[10] * 1e9,
+            "ns_per_substep": b * 1e9, "physics_share": 10 * b / best[10]}
+
+
+_CEILING = """
+import time, numpy as np
+from numba import njit
+
+# NOT the simulator: the wall/robot physics sub-step reduced to viscous friction and the
+# wall contact, to bound what lanes-innermost vectorisation could give. soa: lanes are
+# the inner loop over contiguous arrays; one: the same arithmetic one lane at a time.
+def body(xm, vm, xs, vs, xr, vr, um, us, ur, k, dt, m, b, kl, dl, xw, dw):
+    f_op = kl * (xr - xm) + dl * (vr - vm)
+    pen = xs - xw
+    f = k * pen + dw * vs
+    f_env = f if (pen > 0.0 and f > 0.0) else 0.0
+    vm += dt * ((um - (b * vm - f_op)) / m)
+    vs += dt * ((us - (b * vs + f_env)) / m)
+    vr += dt * ((ur - (b * vr + f_op)) / m)
+    return xm + dt * vm, vm, xs + dt * vs, vs, xr + dt * vr, vr
+body = njit(inline="always")(body)
+
+@njit
+def soa(X, U, k, n, dt):
+    for _ in range(n):
+        for r in range(X.shape[1]):
+            (X[0, r], X[1, r], X[2, r], X[3, r], X[4, r], X[5, r]) = body(
+                X[0, r], X[1, r], X[2, r], X[3, r], X[4, r], X[5, r], U[0, r], U[1, r], U[2, r], k[r],
+                dt, 0.3, 1.0, 2e4, 50.0, 0.03, 20.0)
+
+@njit
+def one(X, U, k, n, dt):
+    for r in range(X.shape[1]):
+        xm, vm, xs, vs, xr, vr = X[0, r], X[1, r], X[2, r], X[3, r], X[4, r], X[5, r]
+        for _ in range(n):
+            xm, vm, xs, vs, xr, vr = body(xm, vm, xs, vs, xr, vr, U[0, r], U[1, r], U[2, r], k[r],
+                                          dt, 0.3, 1.0, 2e4, 50.0, 0.03, 20.0)
+        X[0, r], X[1, r], X[2, r], X[3, r], X[4, r], X[5, r] = xm, vm, xs, vs, xr, vr
+
+B, n = 64, {n}
+rng = np.random.default_rng(0)
+def data():
+    return 0.03 + 1e-3 * rng.standard_normal((6, B)), rng.standard_normal((3, B)), np.geomspace(1e3, 1e6, B)
+for f in (soa, one):
+    f(*data(), 2, 1e-5)
+best = {{"soa": 1e9, "one": 1e9}}
+for _ in range(3):
+    for name, f in (("one", one), ("soa", soa)):
+        X, U, k = data(); t = time.perf_counter(); f(X, U, k, n, 1e-5)
+        best[name] = min(best[name], (time.perf_counter() - t) / (B * n) * 1e9)
+print(best["one"], best["soa"])
+"""
+
+
+def vectorisation_ceiling(substeps: int = 200_000) -> dict:
+    """What vectorising the physics across lanes could give at best (an experiment, not
+    the simulator: see _CEILING): ns per lane-sub-step one lane at a time and with lanes
+    innermost over arrays, measured in a subprocess without numba's cache."""
+    one, soa = (float(x) for x in _child(_CEILING.format(n=substeps), {}).split())
+    return {"ns_per_substep_one_lane": one, "ns_per_substep_lanes_innermost": soa, "speedup": one / soa}
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -186,6 +265,8 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     report["real_time_factor_single_thread"] = jit_wall * core.SimParams().T_s
     report["batch_vs_single"] = batch_vs_single(8 if quick else 32, 0.2 if quick else 2.0,
                                                 repeats=2 if quick else 5, report_vectorisation=not quick)
+    report["period_anatomy"] = period_anatomy(20_000 if quick else 200_000)
+    report["vectorisation_ceiling"] = None if quick else vectorisation_ceiling()
     report["study_scaling"] = None if quick else study_scaling()
     if as_json:
         print(json.dumps(report, indent=2))
@@ -212,6 +293,18 @@ def _print(r: dict) -> None:
         i = b["instructions"]
         print(f"  its machine code: {i['packed']} packed (SIMD) and {i['scalar']} scalar double "
               "arithmetic instructions")
+    a = r["period_anatomy"]
+    print(f"  one control period (wall, PD): {a['ns_per_period_10_substeps']:.0f} ns with 10 sub-steps, "
+          f"{a['ns_per_period_1_substep']:.0f} ns with 1: the physics sub-steps are "
+          f"{100 * a['physics_share']:.0f} % of it ({a['ns_per_substep']:.1f} ns each)")
+    c = r["vectorisation_ceiling"]
+    if c:
+        ceiling = 1 / (1 - a["physics_share"] + a["physics_share"] / c["speedup"])
+        print(f"  ceiling experiment (a reduced sub-step, not the simulator): lanes innermost over arrays "
+              f"{c['ns_per_substep_lanes_innermost']:.1f} ns vs one lane "
+              f"{c['ns_per_substep_one_lane']:.1f} ns "
+              f"per sub-step ({c['speedup']:.1f}x); if only the physics vectorised that well, a period "
+              f"would gain at most {ceiling:.2f}x")
     st = r["study_scaling"]
     if st:
         print(f"study of {st['runs']} runs x {st['duration_s']:g} s (load average before "
