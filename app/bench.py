@@ -199,10 +199,21 @@ def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
 
+def _cpu_s(pid: int) -> float:
+    """CPU seconds (user + system) a process has used (Linux /proc)."""
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> dict:
     """Wall time of one study (settling metric) in process on 1 and 2 threads and on a
     Dask LocalCluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no
-    dashboard); configurations alternate within each repeat; best of ``repeats``."""
+    dashboard); configurations alternate within each repeat; best of ``repeats``. Also
+    the cores the study got (CPU seconds of the processes that ran it / wall seconds):
+    on a shared machine, Linux's autogroup scheduler gives a session its share whatever
+    the number of its processes, so a second worker speeds a study up only when the
+    machine has a core to spare."""
     import json as _json
 
     from distributed import Client, LocalCluster
@@ -221,17 +232,27 @@ def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> d
             core.study("wall", {"w2": [1.0, 2.0]}, client=c, duration=0.01, block=1)  # load the kernel
         configs = {"threads_1": {"threads": 1}, "threads_2": {"threads": 2},
                    "dask_workers_1": {"client": clients[1]}, "dask_workers_2": {"client": clients[2]}}
+        pids = {"threads_1": [os.getpid()], "threads_2": [os.getpid()],
+                "dask_workers_1": list(clients[1].run(os.getpid).values()),
+                "dask_workers_2": list(clients[2].run(os.getpid).values())}
         times: dict = {k: [] for k in configs}
+        cores: dict = {k: [] for k in configs}
         loads = {}
         for _ in range(repeats):
             for name, extra in configs.items():
+                c0 = [_cpu_s(p) for p in pids[name]]
                 t = time.perf_counter()
                 ds = core.study("wall", grid, **kw, **extra)
-                times[name].append(time.perf_counter() - t)
+                wall = time.perf_counter() - t
+                times[name].append(wall)
+                # CPU the study got: more than one core only if the machine had it to give
+                cores[name].append(sum(_cpu_s(p) - c for p, c in zip(pids[name], c0, strict=True)) / wall)
                 if name == "dask_workers_2":
                     loads = _json.loads(ds.attrs["kernel_loads"])
         for name, ts in times.items():
-            res[name] = {"seconds": min(ts), "runs_per_s": n_runs / min(ts), "all_seconds": ts}
+            i = int(np.argmin(ts))
+            res[name] = {"seconds": ts[i], "runs_per_s": n_runs / ts[i], "cores_used": cores[name][i],
+                         "all_seconds": ts, "all_cores_used": cores[name]}
         res["dask_2_over_1"] = res["dask_workers_1"]["seconds"] / res["dask_workers_2"]["seconds"]
         res["threads_2_over_1"] = res["threads_1"]["seconds"] / res["threads_2"]["seconds"]
         res["dask_2_workers_kernel_loads"] = loads
@@ -311,7 +332,8 @@ def _print(r: dict) -> None:
               f"{st['load_before']}, after {st['load_after']}):")
         for name in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2"):
             v = st[name]
-            print(f"  {name:<15} {v['seconds']:7.2f} s  {v['runs_per_s']:7.1f} runs/s")
+            print(f"  {name:<15} {v['seconds']:7.2f} s  {v['runs_per_s']:7.1f} runs/s  "
+                  f"({v['cores_used']:.2f} cores used)")
         print(f"  2 Dask workers / 1: {st['dask_2_over_1']:.2f}x; "
               f"2 threads / 1: {st['threads_2_over_1']:.2f}x")
         for w, v in st["dask_2_workers_kernel_loads"].items():

@@ -209,6 +209,9 @@ def run(a) -> int:
 
     if a.out and not a.out.endswith(".nc"):
         raise ValueError(f"--out {a.out!r}: must end in .nc (netCDF-4)")
+    if a.threads is not None and a.scheduler:
+        raise ValueError(f"--threads {a.threads}: only without --scheduler (a worker's own "
+                         "--nthreads sets its threads)")
     d = build_design(a)
     base = core.SimParams().replace(**parse_sets(a.set)) if a.set else None
     traces = tuple(t.strip() for t in a.traces.split(",")) if a.traces else ()

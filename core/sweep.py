@@ -300,13 +300,14 @@ def _run_local(job, runs, threads, block, progress, on_block):
                 done += hi - lo
                 if progress:
                     progress(done, len(runs))
-    except KeyboardInterrupt:
+    except BaseException as e:  # Ctrl-C, or a block's error: drop the blocks not started
         for f in pending:
             f.cancel()
-        ex.shutdown(wait=True)  # running blocks are short: keep what they finish
-        for f, (lo, hi) in pending.items():
-            if f.done() and not f.cancelled() and f.exception() is None:
-                on_block(lo, hi, f.result())
+        ex.shutdown(wait=True)  # running blocks are short
+        if isinstance(e, KeyboardInterrupt):  # keep what they finished
+            for f, (lo, hi) in pending.items():
+                if f.done() and not f.cancelled() and f.exception() is None:
+                    on_block(lo, hi, f.result())
         raise
     finally:
         ex.shutdown(wait=True)
@@ -343,12 +344,13 @@ def _run_dask(job, runs, client, block, progress, on_block):
             done += hi - lo
             if progress:
                 progress(done, len(runs))
-    except KeyboardInterrupt:
+    except BaseException as e:  # Ctrl-C, or a block's error: the cluster drops the rest
         c.cancel([f for f in futures if not f.done()])
-        for f in futures:
-            if f.status == "finished":
-                lo, hi = where[f.key]
-                on_block(lo, hi, f.result())
+        if isinstance(e, KeyboardInterrupt):  # keep what finished
+            for f in futures:
+                if f.status == "finished":
+                    lo, hi = where[f.key]
+                    on_block(lo, hi, f.result())
         raise
     finally:
         if own:

@@ -222,6 +222,20 @@ def test_an_interrupted_study_keeps_what_finished():
     assert (part.fault.values[~done] == -1).all()
 
 
+def test_an_error_in_a_block_stops_the_study_without_running_the_rest():
+    ran = []
+
+    def boom(r):
+        """fails on the first run it sees"""
+        ran.append(1)
+        raise RuntimeError("metric failed")
+
+    with pytest.raises(RuntimeError, match="metric failed"):
+        core.study("wall", {"w2": [float(i) for i in range(40)]}, metrics=(boom,), duration=0.5,
+                   threads=1, block=2)
+    assert len(ran) <= 4  # the blocks not yet started were dropped, not run
+
+
 def test_filter_scale_scales_beta_and_gamma():
     p = run_params(core.SimParams(), {"filter_scale": 10.0, "alpha": 0.6})
     assert p.filter.beta == 0.0005 * 10 and p.filter.gamma == 0.000002 * 100 and p.filter.alpha == 0.6

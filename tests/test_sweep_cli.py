@@ -64,6 +64,8 @@ def test_a_latin_hypercube_at_every_grid_cell_with_fixed_parameters(tmp_path):
     (["--grid", "w2=1", "--runs", "5"], "--runs 5: only with --sample"),
     (["--grid", "w2=1", "--metric", "nope"], "metric 'nope': must be one of"),
     (["--grid", "w2=1", "--out", "x.csv"], "--out 'x.csv': must end in .nc"),
+    (["--grid", "w2=1", "--threads", "2", "--scheduler", "tcp://127.0.0.1:1"],
+     "--threads 2: only without --scheduler"),
     ([], "give at least one --grid NAME=... or --sample NAME=lo:hi"),
 ])
 def test_bad_arguments_exit_2_naming_the_value_and_the_rule(args, message, capsys):
