@@ -339,3 +339,64 @@ def _print(r: dict) -> None:
         for w, v in st["dask_2_workers_kernel_loads"].items():
             print(f"  worker {w}: {v['blocks']} blocks, kernel compiled {v['compiled']}, "
                   f"loaded from cache {v['loaded_from_cache']}")
+
+
+def markdown(r: dict, scaling: list[dict] | None = None) -> str:
+    """The README's performance figures, as markdown, from a ``yanksim bench --json``
+    report (and optionally more study_scaling measurements): no number is copied by hand."""
+    rows = ["| scenario | P [M steps/s] | PD [M steps/s] |", "|---|---|---|"]
+    rate = r["steps_per_s"]
+    for sc in dict.fromkeys(k.split("/")[0] for k in rate):  # scenarios in the report's order
+        rows.append(f"| {sc} | {rate[sc + '/P'] / 1e6:.2f} | {rate[sc + '/PD'] / 1e6:.2f} |")
+    b, a = r["batch_vs_single"], r["period_anatomy"]
+    out = ["\n".join(rows), "",
+           f"Real-time factor on one core (wall, PD): {r['real_time_factor_single_thread']:.0f}x. Plain "
+           f"Python (numba's JIT disabled): {r['python_steps_per_s']:,.0f} steps/s, so the JIT is "
+           f"{r['jit_over_python']:,.0f}x faster. JIT compile of the kernels: {r['jit_cold_s']:.1f} s cold, "
+           f"{r['jit_cached_s']:.2f} s from numba's on-disk cache.", "",
+           f"**Batched kernel** (`core.batch.advance_batch`, {b['lanes']} lanes in lockstep) against the "
+           f"single-run kernel on the same {b['runs']} wall runs of {b['steps_per_run']} steps, one thread, "
+           f"kernel time only, {len(b['ratios'])} alternating repeats: {b['batch_steps_per_s'] / 1e6:.2f} "
+           f"against {b['single_steps_per_s'] / 1e6:.2f} M steps/s (best of each), ratio per repeat "
+           + ", ".join(f"{x:.2f}" for x in b["ratios"]) + f" (median {b['ratio_median']:.2f})."]
+    if "instructions" in b:
+        i = b["instructions"]
+        out[-1] += (f" The compiler made {i['packed']} packed (SIMD) and {i['scalar']} scalar "
+                    "double-precision arithmetic instructions of it: nothing is vectorised across lanes.")
+    out.append(f"A control period costs {a['ns_per_period_10_substeps']:.0f} ns with 10 sub-steps and "
+               f"{a['ns_per_period_1_substep']:.0f} ns with 1: the physics sub-steps are "
+               f"{100 * a['physics_share']:.0f} % of it ({a['ns_per_substep']:.1f} ns each).")
+    c = r.get("vectorisation_ceiling")
+    if c:
+        ceiling = 1 / (1 - a["physics_share"] + a["physics_share"] / c["speedup"])
+        out[-1] += (f" A ceiling experiment (a reduced sub-step, not the simulator, as arrays with lanes "
+                    f"innermost) vectorises and runs {c['speedup']:.1f}x faster than one lane at a time; "
+                    f"were the kernel's physics to gain that much, a period would gain at most "
+                    f"{ceiling:.2f}x.")
+    runs = [x for x in [r.get("study_scaling")] + list(scaling or []) if x]
+    if runs:
+        out += ["", "| measured at (load average) | 1 thread | 2 threads | 1 Dask worker | 2 Dask workers "
+                "| 2 workers / 1 |", "|---|---|---|---|---|---|"]
+        for st in runs:
+            cells = [f"{st[k]['runs_per_s']:.0f} runs/s ({st[k]['cores_used']:.2f} cores)"
+                     if "cores_used" in st[k] else f"{st[k]['runs_per_s']:.0f} runs/s"
+                     for k in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2")]
+            out.append(f"| {st.get('when', '')} ({st['load_before'][0]:g} -> {st['load_after'][0]:g}) | "
+                       + " | ".join(cells) + f" | {st['dask_2_over_1']:.2f}x |")
+        st = runs[0]
+        out.append("")
+        out.append(f"Each row: a study of {st['runs']} wall runs of {st['duration_s']:g} s, best of "
+                   f"{len(st['threads_1']['all_seconds'])} alternating repeats; cores = CPU seconds of the "
+                   "processes that ran it / wall seconds.")
+    return "\n".join(out)
+
+
+if __name__ == "__main__":
+    # python -m app.bench BENCH.json [SCALING.json ...]: the README's performance markdown
+    with open(sys.argv[1]) as f:
+        rep = json.load(f)
+    more = []
+    for path in sys.argv[2:]:
+        with open(path) as f:
+            more += json.load(f)
+    print(markdown(rep, more))
