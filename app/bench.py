@@ -391,12 +391,36 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
     return "\n".join(out)
 
 
+README_MARKERS = ("<!-- bench:start -->", "<!-- bench:end -->")
+
+
+def fill_readme(path: str, text: str) -> None:
+    """Replace the README's block between README_MARKERS with ``text``."""
+    with open(path) as f:
+        doc = f.read()
+    a, b = README_MARKERS
+    i, j = doc.index(a) + len(a), doc.index(b)
+    with open(path, "w") as f:
+        f.write(doc[:i] + "\n" + text + "\n" + doc[j:])
+
+
 if __name__ == "__main__":
-    # python -m app.bench BENCH.json [SCALING.json ...]: the README's performance markdown
-    with open(sys.argv[1]) as f:
+    # python -m app.bench BENCH.json [SCALING.json ...] [--readme README.md]: the README's
+    # performance markdown, printed or put between its markers
+    args = sys.argv[1:]
+    readme = None
+    if "--readme" in args:
+        k = args.index("--readme")
+        readme = args[k + 1]
+        del args[k:k + 2]
+    with open(args[0]) as f:
         rep = json.load(f)
     more = []
-    for path in sys.argv[2:]:
+    for path in args[1:]:
         with open(path) as f:
             more += json.load(f)
-    print(markdown(rep, more))
+    md = markdown(rep, more)
+    if readme:
+        fill_readme(readme, md)
+    else:
+        print(md)

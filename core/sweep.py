@@ -50,7 +50,7 @@ from .simulation import Result, Simulation
 NOT_RUN = -1  # fault code of a run that was never run (an interrupted study)
 KERNELS = ("batch", "single")
 _BLOCK_BYTES = 64 * 2**20  # sample buffer of one block of lanes
-_MAX_RUNS = 10_000_000
+_MAX_RUNS = 1_000_000  # the design's runs are listed in memory (about 0.5 KB each)
 
 
 # -- sweep variables: names a design may use beside SimParams' -----------------------
