@@ -206,14 +206,57 @@ def _cpu_s(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> dict:
+class _CliCluster:
+    """A scheduler and ``n`` workers started as `dask scheduler` / `dask worker` commands
+    (as the README deploys them), each in its own session, on 127.0.0.1, no dashboards;
+    stopped, by their process ids, on exit."""
+
+    def __init__(self, n: int, tmp: str):
+        import shutil
+
+        dask = shutil.which("dask", path=os.path.dirname(sys.executable)) or "dask"
+        self.file = os.path.join(tmp, f"scheduler-{n}.json")
+        common = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
+        self.procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                                        "--no-dashboard", "--scheduler-file", self.file], **common)]
+        deadline = time.monotonic() + 60
+        while not os.path.exists(self.file):
+            if time.monotonic() > deadline:
+                raise RuntimeError("dask scheduler did not start")
+            time.sleep(0.2)
+        for _ in range(n):
+            self.procs.append(subprocess.Popen(
+                [dask, "worker", "--scheduler-file", self.file, "--nthreads", "1", "--nworkers", "1",
+                 "--host", "127.0.0.1", "--no-dashboard", "--no-nanny"], **common))
+
+    def client(self, n: int):
+        from distributed import Client
+
+        c = Client(scheduler_file=self.file)
+        c.wait_for_workers(n, timeout=120)
+        return c
+
+    def close(self) -> None:
+        for p in reversed(self.procs):
+            p.terminate()
+        for p in self.procs:
+            try:
+                p.wait(10)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5,
+                  sessions: str = "one") -> dict:
     """Wall time of one study (settling metric) in process on 1 and 2 threads and on a
     Dask LocalCluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no
     dashboard); configurations alternate within each repeat; best of ``repeats``. Also
     the cores the study got (CPU seconds of the processes that ran it / wall seconds):
     on a shared machine, Linux's autogroup scheduler gives a session its share whatever
     the number of its processes, so a second worker speeds a study up only when the
-    machine has a core to spare."""
+    machine has a core to spare. ``sessions="own"`` starts the Dask workers instead as
+    `dask worker` commands in sessions of their own, as workers started from separate
+    terminals or machines are (the in-process rows are the same either way)."""
     import json as _json
 
     from distributed import Client, LocalCluster
@@ -223,11 +266,15 @@ def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> d
     grid = _study_grid(runs)
     n_runs = core.designs.grid(grid).n_runs
     kw = {"metrics": ("settling",), "duration": duration}
-    res: dict = {"runs": n_runs, "duration_s": duration, "load_before": _load()}
-    clusters = {w: LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                dashboard_address=None) for w in (1, 2)}
+    res: dict = {"runs": n_runs, "duration_s": duration, "load_before": _load(), "sessions": sessions}
+    tmp = tempfile.mkdtemp(prefix="yanksim-bench-")
+    if sessions == "own":
+        clusters = {w: _CliCluster(w, tmp) for w in (1, 2)}
+    else:
+        clusters = {w: LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                    dashboard_address=None) for w in (1, 2)}
     try:
-        clients = {w: Client(c) for w, c in clusters.items()}
+        clients = {w: (c.client(w) if sessions == "own" else Client(c)) for w, c in clusters.items()}
         for c in clients.values():
             core.study("wall", {"w2": [1.0, 2.0]}, client=c, duration=0.01, block=1)  # load the kernel
         configs = {"threads_1": {"threads": 1}, "threads_2": {"threads": 2},
@@ -257,6 +304,8 @@ def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5) -> d
         res["threads_2_over_1"] = res["threads_1"]["seconds"] / res["threads_2"]["seconds"]
         res["dask_2_workers_kernel_loads"] = loads
     finally:
+        for c in locals().get("clients", {}).values():
+            c.close()
         for c in clusters.values():
             c.close()
     res["load_after"] = _load()
@@ -289,11 +338,15 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     report["period_anatomy"] = period_anatomy(20_000 if quick else 200_000)
     report["vectorisation_ceiling"] = None if quick else vectorisation_ceiling()
     report["study_scaling"] = None if quick else study_scaling()
+    report["study_scaling_own_sessions"] = None if quick else study_scaling(sessions="own")
     if as_json:
         print(json.dumps(report, indent=2))
     else:
         _print(report)
     return report
+
+
+_SESSIONS = {"one": "in a LocalCluster (this session)", "own": "as `dask worker` commands, own sessions"}
 
 
 def _print(r: dict) -> None:
@@ -326,10 +379,12 @@ def _print(r: dict) -> None:
               f"{c['ns_per_substep_one_lane']:.1f} ns "
               f"per sub-step ({c['speedup']:.1f}x); if only the physics vectorised that well, a period "
               f"would gain at most {ceiling:.2f}x")
-    st = r["study_scaling"]
-    if st:
-        print(f"study of {st['runs']} runs x {st['duration_s']:g} s (load average before "
-              f"{st['load_before']}, after {st['load_after']}):")
+    for st in (r["study_scaling"], r["study_scaling_own_sessions"]):
+        if not st:
+            continue
+        print(f"study of {st['runs']} runs x {st['duration_s']:g} s, Dask workers "
+              f"{_SESSIONS[st['sessions']]} "
+              f"(load average before {st['load_before']}, after {st['load_after']}):")
         for name in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2"):
             v = st[name]
             print(f"  {name:<15} {v['seconds']:7.2f} s  {v['runs_per_s']:7.1f} runs/s  "
@@ -373,16 +428,16 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
                     f"innermost) vectorises and runs {c['speedup']:.1f}x faster than one lane at a time; "
                     f"were the kernel's physics to gain that much, a period would gain at most "
                     f"{ceiling:.2f}x.")
-    runs = [x for x in [r.get("study_scaling")] + list(scaling or []) if x]
+    runs = [x for x in [r.get("study_scaling"), r.get("study_scaling_own_sessions")] + list(scaling or [])
+            if x]
     if runs:
-        out += ["", "| measured at (load average) | 1 thread | 2 threads | 1 Dask worker | 2 Dask workers "
-                "| 2 workers / 1 |", "|---|---|---|---|---|---|"]
+        out += ["", "| Dask workers | load average | 1 thread | 2 threads | 1 Dask worker | 2 Dask workers "
+                "| 2 workers / 1 |", "|---|---|---|---|---|---|---|"]
         for st in runs:
             cells = [f"{st[k]['runs_per_s']:.0f} runs/s ({st[k]['cores_used']:.2f} cores)"
-                     if "cores_used" in st[k] else f"{st[k]['runs_per_s']:.0f} runs/s"
                      for k in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2")]
-            out.append(f"| {st.get('when', '')} ({st['load_before'][0]:g} -> {st['load_after'][0]:g}) | "
-                       + " | ".join(cells) + f" | {st['dask_2_over_1']:.2f}x |")
+            out.append(f"| {_SESSIONS[st.get('sessions', 'one')]} | {st['load_before'][0]:g} -> "
+                       f"{st['load_after'][0]:g} | " + " | ".join(cells) + f" | {st['dask_2_over_1']:.2f}x |")
         st = runs[0]
         out.append("")
         out.append(f"Each row: a study of {st['runs']} wall runs of {st['duration_s']:g} s, best of "
