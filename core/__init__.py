@@ -7,19 +7,7 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 >>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
 """
 
-from . import (
-    batch,
-    controller,
-    designs,
-    environments,
-    filters,
-    guard,
-    metrics,
-    observers,
-    operators,
-    plant,
-    records,
-)
+from . import controller, environments, filters, guard, metrics, observers, operators, plant, records
 from .controller import FORCE_CONTROL_MODES
 from .environments import ENVIRONMENTS
 from .operators import OPERATORS
@@ -35,7 +23,7 @@ from .params import (
 from .records import CHANNEL_DOC, CHANNELS
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
-from .sweep import StudyInterrupted, study, sweep
+from .sweep import StudyInterrupted, study, sweep  # (imports core.designs and core.batch too)
 
 __all__ = [
     "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
