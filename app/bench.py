@@ -246,17 +246,18 @@ class _CliCluster:
                 p.kill()
 
 
-def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5,
+def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 3,
                   sessions: str = "one") -> dict:
     """Wall time of one study (settling metric) in process on 1 and 2 threads and on a
-    Dask LocalCluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no
-    dashboard); configurations alternate within each repeat; best of ``repeats``. Also
-    the cores the study got (CPU seconds of the processes that ran it / wall seconds):
-    on a shared machine, Linux's autogroup scheduler gives a session its share whatever
-    the number of its processes, so a second worker speeds a study up only when the
-    machine has a core to spare. ``sessions="own"`` starts the Dask workers instead as
+    Dask cluster of 1 and 2 worker processes (1 thread each, 127.0.0.1, no dashboard),
+    one cluster at a time, started afresh for each measurement (its kernel load is
+    outside the clock); configurations alternate within each repeat; best of
+    ``repeats``. Also the cores the study got (CPU seconds of the processes that ran it
+    / wall seconds): on a shared machine, Linux's autogroup scheduler gives a session its
+    share whatever the number of its processes, so a second worker speeds a study up only
+    when the machine has a core to spare. ``sessions="own"`` starts the workers as
     `dask worker` commands in sessions of their own, as workers started from separate
-    terminals or machines are (the in-process rows are the same either way)."""
+    terminals or machines are; ``"one"`` as a LocalCluster in this session."""
     import json as _json
 
     from distributed import Client, LocalCluster
@@ -268,46 +269,49 @@ def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 5,
     kw = {"metrics": ("settling",), "duration": duration}
     res: dict = {"runs": n_runs, "duration_s": duration, "load_before": _load(), "sessions": sessions}
     tmp = tempfile.mkdtemp(prefix="yanksim-bench-")
-    if sessions == "own":
-        clusters = {w: _CliCluster(w, tmp) for w in (1, 2)}
-    else:
-        clusters = {w: LocalCluster(n_workers=w, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                    dashboard_address=None) for w in (1, 2)}
-    try:
-        clients = {w: (c.client(w) if sessions == "own" else Client(c)) for w, c in clusters.items()}
-        for c in clients.values():
-            core.study("wall", {"w2": [1.0, 2.0]}, client=c, duration=0.01, block=1)  # load the kernel
-        configs = {"threads_1": {"threads": 1}, "threads_2": {"threads": 2},
-                   "dask_workers_1": {"client": clients[1]}, "dask_workers_2": {"client": clients[2]}}
-        pids = {"threads_1": [os.getpid()], "threads_2": [os.getpid()],
-                "dask_workers_1": list(clients[1].run(os.getpid).values()),
-                "dask_workers_2": list(clients[2].run(os.getpid).values())}
-        times: dict = {k: [] for k in configs}
-        cores: dict = {k: [] for k in configs}
-        loads = {}
-        for _ in range(repeats):
-            for name, extra in configs.items():
-                c0 = [_cpu_s(p) for p in pids[name]]
+    names = ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2")
+    times: dict = {k: [] for k in names}
+    cores: dict = {k: [] for k in names}
+    loads: dict = {}
+    for _ in range(repeats):
+        for name in names:
+            cluster = client = None
+            try:
+                if name.startswith("dask"):
+                    w = int(name[-1])
+                    if sessions == "own":
+                        cluster = _CliCluster(w, tmp)
+                        client = cluster.client(w)
+                    else:
+                        cluster = LocalCluster(n_workers=w, threads_per_worker=1, processes=True,
+                                               host="127.0.0.1", dashboard_address=None)
+                        client = Client(cluster)
+                    core.study("wall", {"w2": [1.0, 2.0]}, client=client, duration=0.01, block=1)  # warm
+                    pids = list(client.run(os.getpid).values())
+                    extra = {"client": client}
+                else:
+                    pids, extra = [os.getpid()], {"threads": int(name[-1])}
+                c0 = [_cpu_s(p) for p in pids]
                 t = time.perf_counter()
                 ds = core.study("wall", grid, **kw, **extra)
                 wall = time.perf_counter() - t
                 times[name].append(wall)
                 # CPU the study got: more than one core only if the machine had it to give
-                cores[name].append(sum(_cpu_s(p) - c for p, c in zip(pids[name], c0, strict=True)) / wall)
+                cores[name].append(sum(_cpu_s(p) - c for p, c in zip(pids, c0, strict=True)) / wall)
                 if name == "dask_workers_2":
                     loads = _json.loads(ds.attrs["kernel_loads"])
-        for name, ts in times.items():
-            i = int(np.argmin(ts))
-            res[name] = {"seconds": ts[i], "runs_per_s": n_runs / ts[i], "cores_used": cores[name][i],
-                         "all_seconds": ts, "all_cores_used": cores[name]}
-        res["dask_2_over_1"] = res["dask_workers_1"]["seconds"] / res["dask_workers_2"]["seconds"]
-        res["threads_2_over_1"] = res["threads_1"]["seconds"] / res["threads_2"]["seconds"]
-        res["dask_2_workers_kernel_loads"] = loads
-    finally:
-        for c in locals().get("clients", {}).values():
-            c.close()
-        for c in clusters.values():
-            c.close()
+            finally:
+                if client is not None:
+                    client.close()
+                if cluster is not None:
+                    cluster.close()
+    for name, ts in times.items():
+        i = int(np.argmin(ts))
+        res[name] = {"seconds": ts[i], "runs_per_s": n_runs / ts[i], "cores_used": cores[name][i],
+                     "all_seconds": ts, "all_cores_used": cores[name]}
+    res["dask_2_over_1"] = res["dask_workers_1"]["seconds"] / res["dask_workers_2"]["seconds"]
+    res["threads_2_over_1"] = res["threads_1"]["seconds"] / res["threads_2"]["seconds"]
+    res["dask_2_workers_kernel_loads"] = loads
     res["load_after"] = _load()
     return res
 

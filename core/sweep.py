@@ -31,6 +31,7 @@ import json
 import math
 import os
 import socket
+import threading
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
@@ -218,6 +219,20 @@ def _kernel_counts() -> tuple[int, int]:
     return c, l_
 
 
+_LOCAL = threading.local()
+
+
+def _sample_buffer(lanes: int, n: int) -> np.recarray:
+    """This thread's sample buffer of (lanes, n) records, kept from block to block: a
+    fresh one per block is tens of MB of page faults, which threads of one process take
+    in turn (the kernel's memory-map lock), and two threads ran slower than one. Only
+    samples written in the current block are ever read."""
+    buf = getattr(_LOCAL, "buf", None)
+    if buf is None or buf.shape != (lanes, n):
+        buf = _LOCAL.buf = np.zeros((lanes, n), dtype=SAMPLE).view(np.recarray)
+    return buf
+
+
 def run_block(job: Job, runs: list[dict]) -> Block:
     """Run a block of runs (each a dict of parameter changes); pure numerics, on any
     worker. Lanes of ``job.batch`` runs share one kernel call; each lane is packed by
@@ -231,8 +246,7 @@ def run_block(job: Job, runs: list[dict]) -> Block:
     traces = np.full((k, len(job.keep), n_out), np.nan) if job.keep else None
     keep = list(job.keep)
     lanes = max(1, min(job.batch, _BLOCK_BYTES // max(1, n * N_CHANNELS * 8)))
-    # one sample buffer, reused from lane group to lane group
-    buf = np.zeros((lanes, n), dtype=SAMPLE).view(np.recarray)
+    buf = _sample_buffer(lanes, n)
     flat = buf.view(np.float64).reshape(lanes, n, N_CHANNELS)
     for lo in range(0, k, lanes):
         group = runs[lo:lo + lanes]
