@@ -223,10 +223,9 @@ _LOCAL = threading.local()
 
 
 def _sample_buffer(lanes: int, n: int) -> np.recarray:
-    """This thread's sample buffer of (lanes, n) records, kept from block to block: a
-    fresh one per block is tens of MB of page faults, which threads of one process take
-    in turn (the kernel's memory-map lock), and two threads ran slower than one. Only
-    samples written in the current block are ever read."""
+    """This thread's sample buffer of (lanes, n) records, kept from block to block (a
+    fresh one per block would be tens of MB of page faults each time). Only samples
+    written in the current block are ever read."""
     buf = getattr(_LOCAL, "buf", None)
     if buf is None or buf.shape != (lanes, n):
         buf = _LOCAL.buf = np.zeros((lanes, n), dtype=SAMPLE).view(np.recarray)
