@@ -320,7 +320,7 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     import core
 
     steps = 50_000 if quick else 400_000
-    report: dict = {"substeps": core.SimParams().substeps, "steps_per_s": {}}
+    report: dict = {"substeps": core.SimParams().substeps, "steps_per_s": {}, "load_at_start": _load()}
     with tempfile.TemporaryDirectory() as cache:
         cold = _child(_CHILD_JIT, {"NUMBA_CACHE_DIR": cache}).split()
         warm = _child(_CHILD_JIT, {"NUMBA_CACHE_DIR": cache}).split()
@@ -408,8 +408,11 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
     for sc in dict.fromkeys(k.split("/")[0] for k in rate):  # scenarios in the report's order
         rows.append(f"| {sc} | {rate[sc + '/P'] / 1e6:.2f} | {rate[sc + '/PD'] / 1e6:.2f} |")
     b, a = r["batch_vs_single"], r["period_anatomy"]
+    load = r.get("load_at_start")
+    started = f"Load average (1, 5, 15 min) when this bench started: {', '.join(f'{x:g}' for x in load)}. "
     out = ["\n".join(rows), "",
-           f"Real-time factor on one core (wall, PD): {r['real_time_factor_single_thread']:.0f}x. Plain "
+           (started if load else "")
+           + f"Real-time factor on one core (wall, PD): {r['real_time_factor_single_thread']:.0f}x. Plain "
            f"Python (numba's JIT disabled): {r['python_steps_per_s']:,.0f} steps/s, so the JIT is "
            f"{r['jit_over_python']:,.0f}x faster. JIT compile of the kernels: {r['jit_cold_s']:.1f} s cold, "
            f"{r['jit_cached_s']:.2f} s from numba's on-disk cache.", "",
@@ -436,17 +439,25 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
             if x]
     if runs:
         out += ["", "| Dask workers | load average | 1 thread | 2 threads | 1 Dask worker | 2 Dask workers "
-                "| 2 workers / 1 |", "|---|---|---|---|---|---|---|"]
+                "| 2 workers / 1, wall | 2 workers / 1, per CPU second |",
+                "|---|---|---|---|---|---|---|---|"]
         for st in runs:
             cells = [f"{st[k]['runs_per_s']:.0f} runs/s ({st[k]['cores_used']:.2f} cores)"
                      for k in ("threads_1", "threads_2", "dask_workers_1", "dask_workers_2")]
+            per_cpu = [st[k]["runs_per_s"] / st[k]["cores_used"]
+                       for k in ("dask_workers_1", "dask_workers_2")]
             out.append(f"| {_SESSIONS[st.get('sessions', 'one')]} | {st['load_before'][0]:g} -> "
-                       f"{st['load_after'][0]:g} | " + " | ".join(cells) + f" | {st['dask_2_over_1']:.2f}x |")
+                       f"{st['load_after'][0]:g} | " + " | ".join(cells) + f" | {st['dask_2_over_1']:.2f}x "
+                       f"| {per_cpu[1] / per_cpu[0]:.2f} |")
         st = runs[0]
         out.append("")
+        reps = sorted({len(x["threads_1"]["all_seconds"]) for x in runs})
+        reps_text = str(reps[0]) if reps[0] == reps[-1] else f"{reps[0]}-{reps[-1]}"
         out.append(f"Each row: a study of {st['runs']} wall runs of {st['duration_s']:g} s, best of "
-                   f"{len(st['threads_1']['all_seconds'])} alternating repeats; cores = CPU seconds of the "
-                   "processes that ran it / wall seconds.")
+                   f"{reps_text} alternating repeats; cores = CPU seconds of the "
+                   "processes that ran it / wall seconds; per CPU second = runs/s / cores. The most the "
+                   "2-worker study got in any row: "
+                   f"{max(x['dask_workers_2']['cores_used'] for x in runs):.2f} cores.")
     return "\n".join(out)
 
 
