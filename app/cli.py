@@ -127,6 +127,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--readme", default="auto", help="README whose Results block to rewrite ('auto': the "
                     "repository's, when --out is its docs/results; '' for none)")
     rp.set_defaults(fn=cmd_reproduce)
+    from . import sweep_cli  # `yanksim sweep` lives in its own module
+
+    sweep_cli.add_parser(sub)
     return p
 
 

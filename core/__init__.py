@@ -23,12 +23,13 @@ from .params import (
 from .records import CHANNEL_DOC, CHANNELS
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
-from .sweep import sweep
+from .sweep import StudyInterrupted, study, sweep  # (imports core.designs and core.batch too)
 
 __all__ = [
     "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
     "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
     "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
-    "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",
+    "Result", "Simulation", "simulate", "StudyInterrupted", "study", "sweep", "batch", "controller",
+    "designs", "environments", "filters",
     "guard", "metrics", "observers", "operators", "plant", "records",
 ]
