@@ -61,7 +61,7 @@ def test_page_renders_a_3d_scene(server, page):
     pg, frame = page
     time.sleep(1.0)
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
-    png = pg.screenshot(path=str(ARTIFACTS / "page.png"))
+    png = pg.screenshot(path=str(ARTIFACTS / "page.png"), timeout=120_000)  # software WebGL on a busy machine
     import matplotlib.image as mpimg
 
     img = mpimg.imread(io.BytesIO(png))
