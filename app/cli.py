@@ -84,19 +84,31 @@ def cmd_serve(a) -> int:
     from . import server
 
     return server.serve(host=a.host, port=a.port, viser_port=a.viser_port, scenario=a.scenario,
-                        force_control=a.force_control, open_browser=a.open)
+                        force_control=a.force_control, open_browser=a.open,
+                        allow_hosts=tuple(a.allow_host or ()), max_connections=a.max_connections,
+                        head_timeout_s=a.head_timeout)
 
 
 def _serve_args(p) -> None:
     import core
+    from core.params import FORCE_CONTROL_MODES
+
+    from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS
 
     p.add_argument("--host", default="127.0.0.1", help="interface for both servers (default 127.0.0.1; "
                    "anything else is reachable from other hosts and prints a warning)")
     p.add_argument("--port", type=int, default=8000, help="FastAPI port (the page and the API)")
     p.add_argument("--viser-port", type=int, default=8080, help="viser (3D scene) port")
     p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS))
-    p.add_argument("--force-control", default="PD", choices=["P", "PD"])
+    p.add_argument("--force-control", default="PD", choices=list(FORCE_CONTROL_MODES))
     p.add_argument("--open", action="store_true", help="open a browser")
+    p.add_argument("--allow-host", action="append", metavar="NAME",
+                   help="a host name browsers may use for this server besides the loopback names and "
+                        "--host (repeatable); requests naming any other host are refused")
+    p.add_argument("--max-connections", type=int, default=MAX_HTTP_CONNECTIONS,
+                   help="open HTTP connections at most; beyond, the oldest idle one is closed")
+    p.add_argument("--head-timeout", type=float, default=HEAD_TIMEOUT_S, metavar="SECONDS",
+                   help="an HTTP connection must send each request head within this time")
 
 
 def build_parser() -> argparse.ArgumentParser:

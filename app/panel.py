@@ -20,14 +20,14 @@ import viser
 import viser.uplot as uplot
 
 import core
-from core.layout import CHANNELS
-from core.simulation import samples_csv
 
+from .downloads import send_csv
 from .ring import minmax_envelope
-from .runner import Runner
+from .runner import SPEED_RANGE, Runner
 
 log = logging.getLogger("yanksim.panel")
-CH = {c: i for i, c in enumerate(CHANNELS)}
+CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
+CH = {c: i for i, c in enumerate(CHART_CHANNELS)}  # rows of what update_charts reads
 WINDOW_S = 4.0
 COLUMNS = 300  # min/max pairs per chart (~1 per pixel column): <= 600 points a series
 
@@ -81,18 +81,32 @@ def _to_slider(spec: SliderSpec, value: float) -> float:
 
 
 def _from_slider(spec: SliderSpec, v: float) -> float:
-    return 10.0 ** v if spec.log10 else float(v)
+    """The parameter value of slider position ``v``; ValueError outside what the slider
+    shows (a client can send any number: viser does not clamp on the server side)."""
+    x = _within(spec.label, v, spec.lo, spec.hi)
+    return 10.0 ** x if spec.log10 else x
+
+
+def _within(label: str, v, lo: float, hi: float) -> float:
+    """``v`` as a float if it is a finite number in [lo, hi] (the control's range)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        raise ValueError(f"{label} = {v!r}: must be a number within the control's range [{lo:g}, {hi:g}]")
+    return float(v)
 
 
 class Panel:
+    """The GUI controls and charts of one viser server, wired to the runner's commands."""
+
     def __init__(self, server: viser.ViserServer, runner: Runner):
         self.server, self.runner = server, runner
+        self.queued_bytes: Callable[[], int] = lambda: 0  # the viewer tells what waits to be sent
+        v = runner.view
         gui = server.gui
         self._seen_version = -1
         gui.configure_theme(control_layout="fixed", control_width="medium", dark_mode=True,
                             show_share_button=False)
         gui.add_markdown("**Force control** — P: w2 = 0, the usual scheme; PD: with yank (the paper)")
-        self.pd = gui.add_checkbox("PD force control (yank)", runner.sim.force_control == "PD",
+        self.pd = gui.add_checkbox("PD force control (yank)", v.force_control == "PD",
                                    hint="toggle live: the state does not jump")
         self.mode_md = gui.add_markdown("")
         self.status = gui.add_markdown("")
@@ -102,21 +116,21 @@ class Panel:
             gui.add_markdown("Grab the orange handle to take over again.")
         with gui.add_folder("Scenario and run"):
             self.scenario = gui.add_dropdown("Scenario", tuple(core.SCENARIOS),
-                                             initial_value=runner.sim.scenario.name)
+                                             initial_value=v.scenario.name)
             self.reset = gui.add_button("Reset (pulls the nail out)")
-            self.pause = gui.add_checkbox("Pause", runner.paused)
+            self.pause = gui.add_checkbox("Pause", v.paused)
             self.step = gui.add_button("Single step (1 ms)")
-            self.speed = gui.add_slider("Speed (x real time)", 0.01, 1.0, 0.01, runner.speed)
+            self.speed = gui.add_slider("Speed (x real time)", *SPEED_RANGE, 0.01, v.speed)
             self.compare = gui.add_checkbox("Compare P and PD (twin)", False,
                                             hint="a twin runs the other mode on the same hand input")
         with gui.add_folder("Gains and filter"):
             self.sliders = {}
             for spec in SLIDERS:
                 h = gui.add_slider(spec.label, spec.lo, spec.hi, spec.step,
-                                   _to_slider(spec, spec.get(runner.sim.params)), hint=spec.hint or None)
+                                   _to_slider(spec, spec.get(v.params)), hint=spec.hint or None)
                 self.sliders[spec.name] = (spec, h)
             self.preset = gui.add_dropdown("Yank filter bandwidth", (*FILTER_PRESETS, "custom"),
-                                           initial_value=self._preset_name(runner.sim.params))
+                                           initial_value=self._preset_name(v.params))
             self.derived = gui.add_markdown("")
         with gui.add_folder("Record"):
             self.rec_seconds = gui.add_slider("Seconds to export", 1.0, 30.0, 1.0, 10.0)
@@ -144,7 +158,7 @@ class Panel:
                 return gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series, mode_series),
                                      title=title, scales=x_scale, axes=axes, aspect=2.2, order=order)
 
-        twin = self.runner.twin is not None
+        twin = self.runner.view.compare
         self._charts_twin = twin
         return {
             "pos": chart("Position [mm]", (uplot.Series(label="x_m", stroke="#e6553a", width=1.5),
@@ -163,20 +177,22 @@ class Panel:
         }
 
     def rebuild_charts(self) -> None:
+        """New charts (the twin's trace comes or goes)."""
         for h in self.charts.values():
             h.remove()
         self.charts = self._make_charts()
 
     def update_charts(self) -> None:
+        """Redraw the charts from the newest samples (a copy through the command path)."""
         r = self.runner
-        data = r.recording(WINDOW_S)
+        data = r.samples(WINDOW_S, channels=CHART_CHANNELS)
         if data.shape[1] < 2:
             return
-        twin = r.recording(WINDOW_S, twin=True) if self._charts_twin else None
+        twin = r.samples(WINDOW_S, twin=True, channels=("f_s",)) if self._charts_twin else None
         t = data[CH["t"]]
         now = t[-1]
         g = lambda k: data[CH[k]]  # noqa: E731
-        mode = self._mode_series(t, r)
+        mode = self._mode_series(t, r.view)
         rows = {
             "pos": [1e3 * g("x_m"), 1e3 * g("x_s"), 1e3 * g("target")],
             "force": [g("f_m"), -g("f_s")],
@@ -187,7 +203,7 @@ class Panel:
             tw = np.full(t.shape, np.nan)
             if twin.shape[1]:
                 k = min(twin.shape[1], t.shape[0])
-                tw[-k:] = -twin[CH["f_s"], -k:]
+                tw[-k:] = -twin[0, -k:]
             rows["force"].append(np.nan_to_num(tw, nan=0.0))
         with self.server.atomic():
             for key, ys in rows.items():
@@ -195,9 +211,9 @@ class Panel:
                 self.charts[key].data = (xd, *[np.nan_to_num(y) for y in yd])
 
     @staticmethod
-    def _mode_series(t: np.ndarray, r: Runner) -> np.ndarray:
-        switches = list(r.mode_switches)
-        cur = 1.0 if r.sim.force_control == "PD" else 0.0
+    def _mode_series(t: np.ndarray, v) -> np.ndarray:
+        switches = list(v.mode_switches)
+        cur = 1.0 if v.force_control == "PD" else 0.0
         if not switches:
             return np.full(t.shape, cur)
         times = np.array([s[0] for s in switches])
@@ -225,6 +241,7 @@ class Panel:
                     self._refuse(event.client, e)
                 except Exception as e:  # never let a GUI callback break the app
                     log.exception("GUI callback failed")
+                    self.runner.errors.add()
                     self._refuse(event.client, e)
             return cb
 
@@ -233,11 +250,12 @@ class Panel:
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
         self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
         self.reset.on_click(user(lambda e: r.reset()))
-        self.pause.on_update(user(lambda e: r.set_run(paused=self.pause.value)))
-        self.step.on_click(user(lambda e: r.single_step(10)))
-        self.speed.on_update(user(lambda e: r.set_run(speed=float(self.speed.value))))
-        self.compare.on_update(user(lambda e: r.set_compare(self.compare.value)))
-        self.export.on_click(user(self._export))
+        self.pause.on_update(user(lambda e: r.set_run(paused=bool(self.pause.value))))
+        self.step.on_click(user(self._single_step))
+        self.speed.on_update(user(lambda e: r.set_run(
+            speed=_within("speed", self.speed.value, *SPEED_RANGE))))
+        self.compare.on_update(user(lambda e: r.set_compare(bool(self.compare.value))))
+        self.export.on_click(self._export)
         self.preset.on_update(user(self._apply_preset))
         for name, (spec, h) in self.sliders.items():
             h.on_update(user(lambda e, n=name, sp=spec, hh=h:
@@ -256,26 +274,43 @@ class Panel:
         if k is not None:
             self.runner.set_params(alpha=0.5, beta=5e-4 * k, gamma=2e-6 * k * k)
 
-    def _export(self, event) -> None:
-        data = self.runner.recording(float(self.rec_seconds.value))
-        event.client.send_file_download("yanksim.csv", samples_csv(data).encode())
+    def _single_step(self, event) -> None:
+        done = self.runner.single_step(10)
+        if done.startswith("paused"):  # it was running: say why it stopped
+            event.client.add_notification("Single step", f"{done}. Untick Pause to run again.",
+                                          color="blue", auto_close_seconds=6.0)
+        self.sync(force=True)
+
+    async def _export(self, event) -> None:
+        if event.client is None:
+            return
+        try:
+            seconds = _within("seconds to export", self.rec_seconds.value, 1.0, 30.0)
+            await send_csv(event.client, self.runner, seconds, self.queued_bytes)
+        except ValueError as e:
+            self._refuse(event.client, e)
+        except Exception as e:  # never let a GUI callback break the app
+            log.exception("export failed")
+            self.runner.errors.add()
+            self._refuse(event.client, e)
 
     # -- pull state into the controls ----------------------------------------------------
     def sync(self, force: bool = False) -> None:
-        r = self.runner
-        if not force and r.version == self._seen_version:
+        """Pull changes made elsewhere (API, other tabs) into the controls, and the status."""
+        v = self.runner.view
+        if not force and v.version == self._seen_version:
             self._update_status()
             return
-        self._seen_version = r.version
-        p = r.sim.params
-        want = [(self.pd, r.sim.force_control == "PD"), (self.pause, r.paused), (self.speed, r.speed),
-                (self.scenario, r.sim.scenario.name), (self.compare, r.twin is not None)]
+        self._seen_version = v.version
+        p = v.params
+        want = [(self.pd, v.force_control == "PD"), (self.pause, v.paused), (self.speed, v.speed),
+                (self.scenario, v.scenario.name), (self.compare, v.compare)]
         want += [(h, _to_slider(spec, spec.get(p))) for spec, h in self.sliders.values()]
         want.append((self.preset, self._preset_name(p)))
-        for h, v in want:
-            if h.value != v:
-                h.value = v
-        if self._charts_twin != (r.twin is not None):
+        for h, value in want:
+            if h.value != value:
+                h.value = value
+        if self._charts_twin != v.compare:
             self.rebuild_charts()
         s1, s2, s3 = p.controller.sigmas
         f = p.filter
@@ -283,15 +318,15 @@ class Panel:
             f"sigma1 = {s1:.3f}, sigma2 = {s2:.3f}, sigma3 = 1/{1 / s3:.0f} m/N  \n"
             f"beta = {f.beta:.3g} (< {4 - 2 * f.alpha:.3g}), gamma = {f.gamma:.3g} "
             f"(< {4 * f.alpha * f.beta / (2 - f.alpha):.3g})")
-        mode = r.sim.force_control
+        mode = v.force_control
         self.mode_md.content = (f"## Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}")
         self._update_status()
 
     def _update_status(self) -> None:
-        r = self.runner
-        st = r.stats
-        fault = f"  \n**fault:** {r.fault}" if r.fault else ""
+        v = self.runner.view
+        st = v.stats
+        fault = f"  \n**fault:** {v.fault}" if v.fault else ""
         self.status.content = (
-            f"t = {r.sim.t:.2f} s, operator: {r.sim.operator}, nail {1e3 * r.sim.nail_depth:.2f} mm  \n"
+            f"t = {v.t:.2f} s, operator: {v.operator}, nail {1e3 * v.nail_depth:.2f} mm  \n"
             f"real-time factor {st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.2f} ms, "
             f"late chunks {st.late_chunks}{fault}")

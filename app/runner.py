@@ -1,373 +1,351 @@
-"""The real-time runner: advances the core in chunks paced by the wall clock.
+"""The real-time runner: one thread advances the simulation pair in chunks paced by the
+wall clock; every other thread talks to it through commands and reads snapshots.
 
-Pacing is by steps owed, not by counting sleeps: at every wake-up the runner computes
-how many 100 us steps the wall clock (times the speed factor) has earned since the
-last rebase and runs exactly those, so a late wake-up is caught up in the next chunk
-and the simulation never drifts. Every change (gains, mode, scenario, operator
-target, pause, speed) goes through :meth:`Runner.command`, which holds the same lock
-as a chunk: changes land between chunks, atomically, in the order they were made.
+The parts, one job each:
 
-In compare mode a twin simulation runs the other force-control mode on the same
-hand input, so P and PD can be watched side by side.
+- :class:`~app.pacer.Pacer`: the steps the wall clock owes (clock and period only);
+- :class:`~app.pair.SimPair`: the simulation, its compare twin, their recordings and
+  the recovery from faults and exceptions;
+- :class:`~app.commands.CommandQueue`: changes from any thread, applied in order
+  between chunks by the runner thread;
+- :class:`~app.stats.Stats`: timing figures, published frozen.
+
+Nothing is shared between threads except through the command queue and the immutable
+:class:`RunnerView` the runner publishes after every wake-up and every command. A
+caller whose command has returned sees its effect in :attr:`Runner.view`.
 """
 
 from __future__ import annotations
 
-import collections
 import logging
 import math
 import threading
 import time
-from collections.abc import Callable
-from dataclasses import dataclass, field
+import types
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 import core
-from core.layout import N_CHANNELS
+from core.params import FORCE_CONTROL_MODES
 
-from .ring import Ring
+from .commands import CommandQueue
+from .pacer import Pacer
+from .pair import OPERATOR_KINDS, SimPair
+from .stats import ErrorCount, RateLimitedLog, Stats, StatsSnapshot
 
 log = logging.getLogger("yanksim.runner")
 
 SPEED_RANGE = (0.01, 1.0)
-OPERATOR_BUTTONS = ("hand", "constant", "hammer")
+COMMAND_TIMEOUT_S = 5.0
+COPY_PIECE = 40_000  # samples per command when copying a recording (4 s, ~1 ms of the runner's time)
 
 
-@dataclass
-class RunStats:
-    """What the runner reports about its own timing."""
+@dataclass(frozen=True)
+class RunnerView:
+    """Everything readers need, at one instant. Immutable: publish a new one, never edit."""
 
-    chunks: int = 0
-    late_chunks: int = 0  # wake-ups later than late_threshold_s after the previous one
-    max_gap_s: float = 0.0
-    drift_s: float = 0.0  # simulated minus owed time, after the latest chunk
-    rt_factor: float = 0.0  # simulated seconds per wall second over the last window
-    steps: int = 0
-    faults: int = 0
-    errors: int = 0
-    dropped_s: float = 0.0  # wall time given up after stalls longer than one chunk
-    gap_log: collections.deque = field(default_factory=lambda: collections.deque(maxlen=4096))
+    version: int  # bumped by every command, so viewers know to refresh their controls
+    state: Mapping[str, float]  # latest sample by channel (core.CHANNELS)
+    twin_state: Mapping[str, float] | None  # the compare twin's, None without one
+    params: core.SimParams
+    scenario: core.Scenario
+    operator: str
+    paused: bool
+    speed: float
+    t: float
+    steps: int  # control periods since the last reset
+    nail_depth: float
+    fault: str  # the divergence guard's report, '' when clear
+    faults: int
+    mode_switches: tuple[tuple[float, str], ...]  # (t, mode) of the latest switches
+    stats: StatsSnapshot
+    errors: int
 
-    def max_gap_since(self, t0: float) -> float:
-        """Longest gap between wake-ups seen after clock time t0 (gaps > 10 ms are logged)."""
-        return max((g for t, g in self.gap_log if t >= t0), default=0.0)
-    window: list = field(default_factory=list)
+    @property
+    def force_control(self) -> str:
+        """"P" or "PD", the main run's mode."""
+        return self.params.controller.force_control
+
+    @property
+    def compare(self) -> bool:
+        """Is the twin running?"""
+        return self.twin_state is not None
 
 
 class Runner:
-    """Owns the simulation(s); one thread advances them, everyone else sends commands.
+    """Owns the simulation pair; one thread advances it, everyone else sends commands.
 
-    ``clock`` and ``sleep`` are injectable so pacing can be tested without time.
+    ``clock`` is injectable so pacing can be tested without time: without a started
+    thread, commands are applied at once on the caller's thread and :meth:`tick` is
+    called by hand.
     """
 
     def __init__(self, params: core.SimParams | None = None, scenario: str = "nail",
                  force_control: str = "PD", record_seconds: float = 30.0,
                  period_s: float = 0.004, max_chunk_s: float = 0.25,
                  late_threshold_s: float = 0.05,
-                 clock: Callable[[], float] = time.monotonic,
-                 sleep: Callable[[float], None] = time.sleep):
+                 clock: Callable[[], float] = time.monotonic):
         p = (params or core.SimParams()).replace(force_control=force_control)
-        self.sim = core.Simulation(p, scenario, buffer=int(max_chunk_s / p.T_s) + 1)
-        self.sim.set_operator("hand")  # the mouse-driven hand in every scenario
-        self.twin: core.Simulation | None = None
-        self.lock = threading.RLock()
-        self.clock, self.sleep = clock, sleep
+        self.clock = clock
         self.period_s = period_s
-        self.max_chunk_steps = int(max_chunk_s / p.T_s)
         self.late_threshold_s = late_threshold_s
-        self.ring = Ring(N_CHANNELS, int(record_seconds / p.T_s))
-        self.twin_ring = Ring(N_CHANNELS, int(record_seconds / p.T_s))
-        self.paused = False
-        self.speed = 1.0
-        self.stats = RunStats()
-        self.fault = ""
-        self.fault_time = 0.0
-        self.mode_switches: list[tuple[float, str]] = []
-        self.version = 0  # bumped by every command, so viewers know to refresh
-        self._base_wall = self.clock()
-        self._base_steps = 0
-        self._last_wake = None
-        self._safe = self.sim.snapshot()
+        self.errors = ErrorCount()
+        self._pair = SimPair(p, scenario, record_seconds, max_chunk_s)
+        self._pacer = Pacer(clock, p.T_s)
+        self._stats = Stats(late_threshold_s)
+        self._commands = CommandQueue()
+        self._late_log = RateLimitedLog(log, interval_s=10.0, clock=clock)
+        self._error_log = RateLimitedLog(log, interval_s=5.0, clock=clock)
+        self._version = 0
+        self._inline = threading.Lock()  # commands applied on callers' threads, one at a time
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
-        self.listeners: list[Callable[[str], None]] = []
+        self.view: RunnerView = self._build_view()
 
-    # -- commands (any thread) -----------------------------------------------------------
-    def command(self, fn: Callable[[Runner], object], what: str = "") -> object:
-        """Run ``fn(self)`` between chunks, atomically. Exceptions propagate to the
-        caller (validation errors), and nothing else changes."""
-        with self.lock:
-            result = fn(self)
-            self.version += 1
-        for cb in list(self.listeners):
+    # -- the command path (any thread) ---------------------------------------------------
+    def command(self, fn: Callable[[SimPair], Any], timeout: float = COMMAND_TIMEOUT_S,
+                changes: bool = True) -> Any:
+        """Run ``fn(pair)`` on the runner thread between chunks and return its result.
+        Its exception (a validation error) propagates to the caller and nothing changes.
+        TimeoutError if the runner does not get to it within ``timeout`` (then it never
+        runs). ``changes=False``: a read, which does not bump the view's version."""
+        def apply():
+            if changes:
+                self._version += 1
+            return fn(self._pair)
+
+        if self.running and threading.current_thread() is not self._thread:
+            fut = self._commands.submit(apply)
             try:
-                cb(what)
-            except Exception:  # a viewer's bug never breaks a command
-                log.exception("listener failed")
-        return result
+                return fut.result(timeout)
+            except TimeoutError:
+                if fut.cancel():  # still queued: it will not run
+                    raise
+                return fut.result()  # already running: it finishes within its chunk
+        with self._inline:
+            fut = self._commands.submit(apply)
+            self._commands.drain(self._publish, budget_s=math.inf)
+            return fut.result(0)
 
     def set_params(self, **changes) -> core.SimParams:
-        def apply(r: Runner):
-            new = r.sim.params.replace(**changes)  # validates; raises before any change
-            if new.controller.force_control != r.sim.force_control:
-                r.mode_switches.append((r.sim.t, new.controller.force_control))
-            r.sim.set_params(new)
-            if r.twin is not None:
-                r.twin.set_params(new.replace(force_control=_other(new.controller.force_control)))
+        """Change parameters by name (as :meth:`core.SimParams.replace`); validated by
+        core's rules, by what the live runner can keep in real time, and by a trial on
+        a copy (a set that diverges at once is refused). A new control period restarts
+        the run. Returns the parameters now in force."""
+        def apply(pair: SimPair):
+            new = pair.main.params.replace(**changes)  # validates; raises before any change
+            pair.check_live(new, twin=pair.twin is not None)
+            why = pair.diverges(new)
+            if why:
+                raise ValueError(f"{_named(changes)}: {why}; nothing changed")
+            if pair.set_params(new):
+                self._pacer.set_period(new.T_s)
             return new
-        return self.command(apply, "params")
+        return self.command(apply)
 
     def set_force_control(self, mode: str) -> None:
-        if mode not in ("P", "PD"):
-            raise ValueError(f"mode={mode!r}: must be 'P' or 'PD'")
-
-        def apply(r: Runner):
-            if r.sim.force_control != mode:
-                r.sim.set_force_control(mode)
-                if r.twin is not None:
-                    r.twin.set_force_control(_other(mode))
-                r.mode_switches.append((r.sim.t, mode))
-                del r.mode_switches[:-50]
-        self.command(apply, "force_control")
+        """"P" or "PD", live, with no jump in the state (the twin takes the other)."""
+        if mode not in FORCE_CONTROL_MODES:
+            raise ValueError(f"mode={mode!r}: must be one of {list(FORCE_CONTROL_MODES)}")
+        self.command(lambda pair: pair.set_params(pair.main.params.replace(force_control=mode))
+                     if pair.main.force_control != mode else None)
 
     def set_operator_target(self, x_m: float) -> None:
-        def apply(r: Runner):
-            if r.sim.operator != "hand":
-                r.sim.set_operator("hand")  # grabbing the handle takes over from a button
-                if r.twin is not None:
-                    r.twin.set_operator("hand")
-            r.sim.set_operator_target(x_m)
-            if r.twin is not None:
-                r.twin.set_operator_target(x_m)
-        self.command(apply, "operator")
+        """Where the hand pulls the master [m]; takes over from the operator buttons."""
+        self.command(lambda pair: pair.set_operator_target(x_m))
 
     def set_operator(self, kind: str) -> None:
-        if kind not in OPERATOR_BUTTONS:
-            raise ValueError(f"operator={kind!r}: must be one of {OPERATOR_BUTTONS}")
+        """Who acts on the master (one of OPERATOR_KINDS), tried on a copy first."""
+        if kind not in OPERATOR_KINDS:
+            raise ValueError(f"operator={kind!r}: must be one of {list(OPERATOR_KINDS)}")
 
-        def apply(r: Runner):
-            for s in r._sims():
-                s.set_operator(kind)
-        self.command(apply, "operator")
+        def apply(pair: SimPair):
+            why = pair.diverges(pair.main.params, operator=kind)
+            if why:
+                raise ValueError(f"operator={kind!r}: {why}; nothing changed")
+            pair.set_operator(kind)
+        self.command(apply)
 
     def set_scenario(self, name: str) -> None:
+        """Switch scenario and start it; clears a fault report."""
         core.get_scenario(name)  # validate first
-
-        def apply(r: Runner):
-            for s in r._sims():
-                s.set_scenario(name)
-                s.set_operator("hand")
-            r._after_reset()
-        self.command(apply, "scenario")
+        self.command(lambda pair: pair.set_scenario(name))
 
     def reset(self) -> None:
-        def apply(r: Runner):
-            for s in r._sims():
-                s.reset()
-                s.set_operator("hand")
-            r._after_reset()
-        self.command(apply, "reset")
+        """Back to the scenario start, the hand on the master; clears a fault report."""
+        self.command(lambda pair: pair.reset())
 
     def set_run(self, paused: bool | None = None, speed: float | None = None) -> None:
+        """Pause or resume, and the speed factor (simulated seconds per wall second)."""
+        if paused is not None and not isinstance(paused, bool):
+            raise ValueError(f"paused={paused!r}: must be true or false")
         if speed is not None:
             if isinstance(speed, bool) or not isinstance(speed, (int, float)) or not math.isfinite(speed) \
                     or not (SPEED_RANGE[0] <= speed <= SPEED_RANGE[1]):
                 raise ValueError(f"speed={speed!r}: must be a number in [{SPEED_RANGE[0]}, {SPEED_RANGE[1]}]")
 
-        def apply(r: Runner):
-            r._rebase()
+        def apply(pair: SimPair):
             if paused is not None:
-                r.paused = bool(paused)
+                self._pacer.set_paused(paused)
             if speed is not None:
-                r.speed = float(speed)
-        self.command(apply, "run")
+                self._pacer.set_speed(float(speed))
+        self.command(apply)
 
-    def single_step(self, steps: int = 10) -> None:
-        """Advance ``steps`` periods now (meant for a paused runner)."""
-        if not (isinstance(steps, int) and 1 <= steps <= self.max_chunk_steps):
-            raise ValueError(f"steps={steps!r}: must be an integer in [1, {self.max_chunk_steps}]")
+    def single_step(self, steps: int = 10) -> str:
+        """Advance ``steps`` control periods now. A running simulation is paused first
+        (stepping while it runs would be invisible); returns what was done."""
+        cap = self._pair.chunk_cap
+        if isinstance(steps, bool) or not isinstance(steps, int) or not 1 <= steps <= cap:
+            raise ValueError(f"steps={steps!r}: must be an integer in [1, {cap}]")
 
-        def apply(r: Runner):
-            r._advance(steps)
-            r._base_steps += steps  # stepping by hand is not owed by the clock
-        self.command(apply, "step")
+        def apply(pair: SimPair):
+            was_running = not self._pacer.paused
+            if was_running:
+                self._pacer.set_paused(True)
+            done = self._run(pair, steps)  # stepping by hand is not owed by the clock
+            self._stats.ran(self.clock(), done, pair.main.params.T_s)
+            ms = 1e3 * steps * pair.main.params.T_s
+            return f"paused, then stepped {ms:g} ms" if was_running else f"stepped {ms:g} ms"
+        return self.command(apply)
 
     def set_compare(self, on: bool) -> None:
-        def apply(r: Runner):
-            if on and r.twin is None:
-                p = r.sim.params
-                twin = core.Simulation(p.replace(force_control=_other(p.controller.force_control)),
-                                       r.sim.scenario, buffer=r.max_chunk_steps + 1)
-                twin.set_operator(r.sim.operator)
-                twin.S[:] = r.sim.S  # same state, other mode: they part from here
-                r.twin_ring.clear()
-                r.twin = twin
-            elif not on:
-                r.twin = None
-        self.command(apply, "compare")
+        """Run a twin in the other force-control mode on the same hand input, or stop it."""
+        if not isinstance(on, bool):
+            raise ValueError(f"on={on!r}: must be true or false")
+        self.command(lambda pair: pair.set_compare(on))
 
-    def clear_fault(self) -> None:
-        def apply(r: Runner):
-            r.fault = ""
-        self.command(apply, "fault")
+    def samples(self, seconds: float, twin: bool = False,
+                channels: tuple[str, ...] | None = None) -> np.ndarray:
+        """A copy of the newest ``seconds`` of full-rate samples (``channels`` x time,
+        default every channel of core.CHANNELS in that order; oldest first). Long ones
+        are copied a piece at a time, newest first, each piece its own command, so the
+        runner never stops for one big copy; the run restarting midway ends the copy
+        there (what was copied, the newest part, is returned)."""
+        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
+        rows = slice(None) if channels is None else [core.CHANNELS.index(c) for c in channels]
+        width = len(core.CHANNELS) if channels is None else len(rows)
 
-    # -- reading (any thread) ------------------------------------------------------------
-    def recording(self, seconds: float, twin: bool = False) -> np.ndarray:
-        n = int(seconds / self.sim.params.T_s)
-        with self.lock:
-            return (self.twin_ring if twin else self.ring).last(n)
+        def first(pair: SimPair):
+            epoch, end, held, T = pair.mark(twin)
+            n = min(held, int(round(seconds / T)))
+            if n <= COPY_PIECE:  # one piece: copied here, no second round trip
+                return n, epoch, end, (pair.piece(twin, epoch, end - n, n, rows) if n else
+                                       np.empty((width, 0)))
+            return n, epoch, end, None
 
-    def snapshot_state(self) -> dict:
-        with self.lock:
-            s = self.sim.state
-            s.update(force_control=self.sim.force_control, scenario=self.sim.scenario.name,
-                     operator=self.sim.operator, paused=self.paused, speed=self.speed,
-                     rt_factor=self.stats.rt_factor, drift_s=self.stats.drift_s,
-                     late_chunks=self.stats.late_chunks, max_gap_s=self.stats.max_gap_s,
-                     max_gap_60s_s=self.stats.max_gap_since(self.clock() - 60.0),
-                     errors=self.stats.errors, fault=self.fault,
-                     compare=self.twin is not None)
-            if self.twin is not None:
-                s["twin"] = self.twin.state
-            return s
+        n, epoch, end, whole = self.command(first, changes=False)
+        if whole is not None:
+            return whole
+        out = np.empty((width, n))
+        k = n  # out[:, k:] is filled
+        while k > 0:
+            m = min(COPY_PIECE, k)
+            start = end - (n - k) - m
+            piece = self.command(lambda pair, s=start, m=m: pair.piece(twin, epoch, s, m, rows),
+                                 changes=False)
+            if piece is None:
+                break
+            out[:, k - m:k] = piece
+            k -= m
+        return out[:, k:]
 
-    # -- the loop ------------------------------------------------------------------------
-    def owed_steps(self, now: float) -> int:
-        """Steps the wall clock has earned and not yet been given."""
-        if self.paused:
-            return 0
-        T = self.sim.params.T_s
-        earned = math.floor((now - self._base_wall) * self.speed / T + 1e-9)
-        return earned - (self.sim_steps_since_base())
-
-    def sim_steps_since_base(self) -> int:
-        return int(self.sim.S[core.layout.S_STEP]) - self._base_steps
-
+    # -- the loop (the runner thread) ----------------------------------------------------
     def tick(self) -> int:
-        """One wake-up: run the steps owed (at most one chunk). Returns steps run."""
+        """One wake-up: apply queued commands, then run the steps owed (at most one
+        chunk). Returns the steps run."""
         now = self.clock()
-        st = self.stats
-        if self._last_wake is not None:
-            gap = now - self._last_wake
-            st.max_gap_s = max(st.max_gap_s, gap)
-            if gap > 0.01:
-                st.gap_log.append((now, gap))
-            if gap > self.late_threshold_s:
-                st.late_chunks += 1
-                log.warning("late chunk: %.0f ms since the previous wake-up (caught up)", 1e3 * gap)
-        self._last_wake = now
-        done = 0
-        with self.lock:
-            owed = self.owed_steps(now)
-            if owed > self.max_chunk_steps:
-                # Far behind (a stall): give up the excess rather than fast-forward the
-                # user through seconds of motion; it counts as drift reset, not silent.
-                lost = (owed - self.max_chunk_steps) * self.sim.params.T_s / self.speed
-                self._base_wall += lost
-                st.dropped_s += lost
-                owed = self.max_chunk_steps
-            if owed > 0:
-                try:
-                    done = self._advance(owed)
-                except Exception:
-                    st.errors += 1
-                    log.exception("chunk failed; state restored")
-                    self.sim.restore(self._safe)
-                    self._rebase()
-            T = self.sim.params.T_s
-            if not self.paused:
-                st.drift_s = self.sim_steps_since_base() * T - (now - self._base_wall) * self.speed
-            st.window.append((now, self.sim.t))
-            while len(st.window) > 2 and st.window[-1][0] - st.window[0][0] > 2.0:
-                st.window.pop(0)
-            (w0, s0), (w1, s1) = st.window[0], st.window[-1]
-            st.rt_factor = (s1 - s0) / (w1 - w0) if w1 > w0 else 0.0
-        st.chunks += 1
+        gap = self._stats.wake(now)
+        if gap > self.late_threshold_s:
+            self._late_log.warning("late chunk: %.0f ms since the previous wake-up (caught up)", 1e3 * gap)
+        self._commands.drain(self._publish)
+        pair, pacer = self._pair, self._pacer
+        owed = pacer.owed(now)
+        cap = pair.chunk_cap
+        if owed > cap:
+            # Far behind (a stall): give up the excess rather than fast-forward the user
+            # through seconds of motion; it is counted, not silent.
+            self._stats.dropped_s += pacer.give_up(owed - cap)
+            owed = cap
+        done = self._run(pair, owed) if owed > 0 else 0
+        pacer.ran(done)
+        self._stats.ran(now, done, pair.main.params.T_s)
+        self._stats.drift_s = pacer.drift_s(now)
+        self._publish()
         return done
 
-    def _advance(self, n: int) -> int:
-        self._safe = self.sim.snapshot()
-        res = self.sim.step(n)
-        self.ring.append(res.array())
-        if self.twin is not None:
-            self.twin_ring.append(self.twin.step(n).array())
-        self.stats.steps += n
-        bad = self.sim.fault or (self.twin.fault if self.twin is not None else "")
-        if bad:
-            self._recover(bad)
-        return n
+    def _run(self, pair: SimPair, n: int) -> int:
+        """Advance the pair ``n`` steps, recovering from what goes wrong; the steps run."""
+        try:
+            adv = pair.advance(n)
+        except Exception:
+            self.errors.add()
+            self._error_log.warning("chunk failed; state restored", exc_info=True)
+            self._pacer.give_up(n)  # the clock owes them no longer: no retry storm
+            return 0
+        if adv.pause:
+            self._pacer.set_paused(True)
+        self._stats.faults = pair.faults
+        return adv.steps
 
-    def _recover(self, reason: str) -> None:
-        """The divergence guard fired: back to the scenario's start, keep running."""
-        self.stats.faults += 1
-        self.fault = f"{reason} at t = {self.sim.t:.4f} s: reset to the scenario start"
-        self.fault_time = self.clock()
-        log.warning("fault: %s", self.fault)
-        for s in self._sims():
-            s.clear_fault()
-            s.reset()
-        self._after_reset()
+    def _build_view(self) -> RunnerView:
+        pair, sim = self._pair, self._pair.main
+        return RunnerView(
+            version=self._version, state=types.MappingProxyType(pair.state(sim)),
+            twin_state=types.MappingProxyType(pair.state(pair.twin)) if pair.twin is not None else None,
+            params=sim.params, scenario=sim.scenario, operator=sim.operator,
+            paused=self._pacer.paused, speed=self._pacer.speed, t=sim.t, steps=sim.steps,
+            nail_depth=sim.nail_depth, fault=pair.fault, faults=pair.faults,
+            mode_switches=tuple(pair.mode_switches), stats=self._stats.snapshot(self.clock()),
+            errors=self.errors.value)
 
-    def _after_reset(self) -> None:
-        self.ring.clear()
-        self.twin_ring.clear()
-        self.mode_switches.clear()
-        if self.twin is not None:
-            self.twin.S[:] = self.sim.S
-        self._rebase()
-
-    def _rebase(self) -> None:
-        self._base_wall = self.clock()
-        self._base_steps = int(self.sim.S[core.layout.S_STEP])
-
-    def _sims(self):
-        return [self.sim] + ([self.twin] if self.twin is not None else [])
-
-    # -- thread --------------------------------------------------------------------------
-    def start(self) -> None:
-        if self._thread is not None:
-            return
-        self._stop.clear()
-        with self.lock:
-            self._warm()
-            self._rebase()
-        self._thread = threading.Thread(target=self._loop, name="yanksim-runner", daemon=True)
-        self._thread.start()
-
-    def _warm(self) -> None:
-        """One chunk through every path, then put the state back: first calls pay for
-        lazy set-up (tens of ms) that would otherwise count as a late chunk."""
-        snap = self.sim.snapshot()
-        self._advance(10)
-        self.sim.restore(snap)
-        self.ring.clear()
-        self.twin_ring.clear()
-        self.stats.steps = 0
-        self._last_wake = None
+    def _publish(self) -> None:
+        self.view = self._build_view()  # one reference assignment: readers see old or new
 
     def _loop(self) -> None:
+        wake = self._commands.wake
         while not self._stop.is_set():
+            wake.wait(self.period_s)
+            wake.clear()
             try:
                 self.tick()
             except Exception:  # never let the runner die
-                self.stats.errors += 1
-                log.exception("runner tick failed")
-            self._stop.wait(self.period_s) if self.sleep is time.sleep else self.sleep(self.period_s)
+                self.errors.add()
+                self._error_log.warning("runner tick failed", exc_info=True)
+
+    def start(self) -> None:
+        """Warm every path up, then start the runner thread."""
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._pair.warm()
+        self._stats.restart_gaps()
+        self._pacer.rebase()
+        self._publish()
+        self._thread = threading.Thread(target=self._loop, name="yanksim-runner", daemon=True)
+        self._thread.start()
 
     def stop(self, timeout: float = 2.0) -> None:
+        """Stop the thread (within ``timeout``); commands queued meanwhile are applied."""
         self._stop.set()
+        self._commands.wake.set()
         if self._thread is not None:
             self._thread.join(timeout)
             self._thread = None
+        with self._inline:
+            self._commands.drain(self._publish, budget_s=math.inf)
 
     @property
     def running(self) -> bool:
+        """Is the runner thread alive?"""
         return self._thread is not None and self._thread.is_alive()
 
 
-def _other(mode: str) -> str:
-    return "P" if mode == "PD" else "PD"
+def _named(changes: dict) -> str:
+    return ", ".join(f"{k}={v!r}" for k, v in changes.items())
 
 
-__all__ = ["Runner", "RunStats", "SPEED_RANGE"]
+__all__ = ["Runner", "RunnerView", "SPEED_RANGE", "OPERATOR_KINDS"]

@@ -2,12 +2,17 @@
 
 Start-up order: warm the JIT (numba's first compile holds the GIL), build the runner,
 then the servers; the runner and viser start and stop in FastAPI's lifespan, so Ctrl-C
-and SIGTERM (which uvicorn turns into a graceful exit) stop everything.
+and SIGTERM (which uvicorn turns into a graceful exit) stop everything within ~2 s,
+even with a websocket client that never reads.
+
+Both ports answer only the host names the server was started for (:mod:`app.hosts`)
+and limit their connections (:mod:`app.connections`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import gc
 import logging
 import sys
@@ -19,25 +24,46 @@ import uvicorn
 import core
 
 from .api import create_app
+from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS, guarded_h11, raise_descriptor_limit
+from .hosts import ANY_INTERFACE, LOOPBACK, HostPolicy
 from .runner import Runner
 
 log = logging.getLogger("yanksim")
-LOCAL = ("127.0.0.1", "localhost", "::1")
+
+
+def return_freed_memory_to_the_os() -> bool:
+    """Keep blocks over 8 MB out of glibc's heap. glibc raises its mmap threshold each time
+    a large block is freed, so later recordings and exports (tens of MB) come from the
+    heap, whose pages stay with the process after use: after a few exports the server
+    kept ~1 GB. With the threshold fixed they are mapped on their own and returned when
+    freed. (Not lower: the charts copy ~5 MB 25 times a second, and a fresh mapping
+    each time costs its page faults.) False where there is no glibc."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return False
+    m_mmap_threshold = -3  # mallopt parameter number, from glibc's malloc.h
+    return libc.mallopt(m_mmap_threshold, 8 << 20) == 1
 
 
 def warm_up() -> float:
+    """Compile (or load from numba's cache) the kernel; returns the seconds it took."""
     t = time.perf_counter()
     core.simulate("nail", duration=0.001)
     return time.perf_counter() - t
 
 
 def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.0.1",
-          viser_port: int = 8080, params: core.SimParams | None = None):
-    """(runner, viewer, app) wired together, not yet started."""
+          viser_port: int = 8080, params: core.SimParams | None = None, port: int = 8000,
+          allow_hosts: tuple[str, ...] = ()):
+    """(runner, viewer, app) wired together, not yet started. Both servers answer the
+    host names of ``host`` and ``allow_hosts``, and pages from ``port`` and viser's port."""
     from .viewer import Viewer
 
+    policy = HostPolicy(host, allow_hosts)
     runner = Runner(params, scenario=scenario, force_control=force_control)
-    viewer = Viewer(runner, host=host, port=viser_port)
+    viewer = Viewer(runner, host=host, port=viser_port, policy=policy)
+    policy.ports.update({port, viewer.port})
 
     @contextlib.asynccontextmanager
     async def lifespan(app):
@@ -61,21 +87,27 @@ def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.
             viewer.stop()
             runner.stop()
 
-    app = create_app(runner, viser_port=viewer.port, lifespan=lifespan)
+    app = create_app(runner, viser_port=viewer.port, lifespan=lifespan, policy=policy)
     return runner, viewer, app
 
 
 def host_warning(host: str) -> str | None:
     """The warning printed when a server would listen beyond this machine."""
-    if host in LOCAL:
+    if host in LOOPBACK:
         return None
+    extra = (" Requests must name this machine by a loopback name or an --allow-host NAME."
+             if host in ANY_INTERFACE else "")
     return (f"WARNING: listening on {host}: anyone who can reach this host can drive the simulator "
-            "(there is no authentication). Use the default 127.0.0.1 unless you mean it.")
+            f"(there is no authentication). Use the default 127.0.0.1 unless you mean it.{extra}")
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, scenario: str = "nail",
-          force_control: str = "PD", open_browser: bool = False) -> int:
+          force_control: str = "PD", open_browser: bool = False, allow_hosts: tuple[str, ...] = (),
+          max_connections: int = MAX_HTTP_CONNECTIONS, head_timeout_s: float = HEAD_TIMEOUT_S) -> int:
+    """Run the live simulator until Ctrl-C or SIGTERM; returns the exit code."""
     core.get_scenario(scenario)
+    raise_descriptor_limit()  # idle sockets are capped, but a low soft limit helps no one
+    return_freed_memory_to_the_os()
     # The runner's wake-up needs the GIL; hand it over every 1 ms instead of 5 ms so a
     # burst of Python work elsewhere (a client connecting) cannot hold the runner back.
     sys.setswitchinterval(0.001)
@@ -84,10 +116,12 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
     if warning:
         print(warning, flush=True)
     print(f"yanksim: compiling the kernel ... {warm_up():.1f} s", flush=True)
-    runner, viewer, app = build(scenario, force_control, host, viser_port)
-    url = f"http://{'127.0.0.1' if host in ('0.0.0.0', '::') else host}:{port}/"
+    runner, viewer, app = build(scenario, force_control, host, viser_port, port=port,
+                                allow_hosts=tuple(allow_hosts))
+    url = f"http://{'127.0.0.1' if host in ANY_INTERFACE else host}:{port}/"
     print(f"yanksim: open {url}   (3D viewer on port {viewer.port}, API docs at {url}docs)", flush=True)
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on",
+                            http=guarded_h11(head_timeout_s, max_connections),
                             timeout_graceful_shutdown=1)
     server = uvicorn.Server(config)
     if open_browser:

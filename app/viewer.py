@@ -1,31 +1,80 @@
 """The viser side: the scene and the panel, refreshed from the runner at screen rate.
 
-One thread publishes at ``fps``: it reads the newest samples (under the runner's lock,
-briefly), moves the scene, redraws the charts and pulls changes made elsewhere into
-the controls. The master's handle is dragged along the rail: the drag's pointer is
-projected onto the x axis and becomes the hand target, through the runner's command
-path like every other change. Two users dragging at once: the latest update wins.
+One thread publishes at ``fps``: it reads the runner's latest snapshot and the newest
+samples (a copy, through the command path), moves the scene, redraws the charts and
+pulls changes made elsewhere into the controls. The master's handle is dragged along
+the rail: the drag's pointer is projected onto the x axis and becomes the hand target,
+through the runner's command path like every other change. Two users dragging at
+once: the latest update wins.
+
+viser's websocket port answers the same Host/Origin policy as the API
+(:mod:`app.hosts`), caps its connections (:mod:`app.connections`), serves the site
+icon, and on stop drops every connection at once, so a client that never reads cannot
+hold the shutdown.
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import functools
+import http
 import io
 import logging
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import viser
+import websockets.asyncio.server as ws_server
+from websockets.datastructures import Headers
+from websockets.http11 import Response
 
-from core.layout import CHANNELS
-
+from .connections import HEAD_TIMEOUT_S, guarded_websocket_connection
+from .downloads import pending_download_bytes
+from .hosts import HostPolicy
 from .panel import Panel
 from .runner import Runner
 from .scene import Scene, W
 
 log = logging.getLogger("yanksim.viewer")
-I_FENV = CHANNELS.index("f_env")
+FRAME_CHANNELS = ("t", "f_env")  # what a frame reads of the new samples
+I_T, I_FENV = 0, 1
+FAVICON = Path(__file__).resolve().parent.parent / "static" / "favicon.ico"
+CLOSE_TIMEOUT_S = 0.5  # a websocket close handshake never waits longer than this
+
+
+@contextlib.contextmanager
+def guarded_websocket_server(policy: HostPolicy):
+    """While viser starts its server, give websockets' ``serve`` our Host/Origin check,
+    the site icon, the connection cap and short handshake timeouts. viser 1.1 has no
+    hook for these; it calls ``websockets.asyncio.server.serve`` once (per port tried)
+    while ``ViserServer()`` runs, so the patch is in place only for that call. Yields
+    the connection class, whose ``book`` lists the open connections."""
+    original = ws_server.serve
+    conn_cls = guarded_websocket_connection(ws_server.ServerConnection)
+    icon = FAVICON.read_bytes()
+
+    def check(inner, connection, request):
+        why = policy.refusal(request.headers.get("Host"), request.headers.get("Origin"))
+        if why:
+            return connection.respond(http.HTTPStatus.FORBIDDEN, why + "\n")
+        if request.path.partition("?")[0] == "/favicon.ico":
+            return Response(200, "OK", Headers({"Content-Type": "image/x-icon",
+                                                "Content-Length": str(len(icon))}), icon)
+        return inner(connection, request) if inner is not None else None
+
+    def serve(*args, **kw):
+        kw["process_request"] = functools.partial(check, kw.get("process_request"))
+        kw.update(open_timeout=HEAD_TIMEOUT_S, close_timeout=CLOSE_TIMEOUT_S, create_connection=conn_cls)
+        return original(*args, **kw)
+
+    ws_server.serve = serve
+    try:
+        yield conn_cls
+    finally:
+        ws_server.serve = original
 
 
 def warm_viser() -> int:
@@ -49,28 +98,45 @@ def warm_viser() -> int:
 
 
 class Viewer:
-    def __init__(self, runner: Runner, host: str = "127.0.0.1", port: int = 8080, fps: float = 25.0):
+    """The viser server with the scene and the panel, and the thread that refreshes them."""
+
+    def __init__(self, runner: Runner, host: str = "127.0.0.1", port: int = 8080, fps: float = 25.0,
+                 policy: HostPolicy | None = None):
         self.runner = runner
         warm_viser()
-        with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: we print one URL
+        with contextlib.redirect_stdout(io.StringIO()), \
+                guarded_websocket_server(policy or HostPolicy(host)) as conn_cls:  # viser's banner muted
             self.server = viser.ViserServer(host=host, port=port, label="yanksim", verbose=False)
+        self._connections = conn_cls.book
         self.port = self.server.get_port()
-        self.scene = Scene(self.server, runner.sim.params)
+        v = runner.view
+        self.scene = Scene(self.server, v.params)
         self.panel = Panel(self.server, runner)
+        self.panel.queued_bytes = self.queued_bytes
         self.fps = fps
         self.frames = 0
         self.errors = 0
-        self._env = runner.sim.scenario.environment
+        self._env = v.scenario.environment
         self._fault_seen = ""
         self._last_t = -1.0
         self._last_fenv = 0.0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.scene.build_environment(self._env, runner.sim.params)
+        self.scene.build_environment(self._env, v.params)
         self._wire_drag()
 
+    def queued_bytes(self) -> int:
+        """Bytes waiting to be sent to all websocket clients: their sockets' write buffers
+        and the downloads still in viser's message buffers (call on viser's event loop)."""
+        unsent = 0
+        for conn in list(self._connections.open):
+            with contextlib.suppress(AttributeError, RuntimeError):
+                unsent += conn.transport.get_write_buffer_size()
+        return unsent + sum(pending_download_bytes(c) for c in self.server.get_clients().values())
+
     def _wire_drag(self) -> None:
-        lo, hi = self.runner.sim.params.master.x_min_m, self.runner.sim.params.master.x_max_m
+        master = self.runner.view.params.master
+        lo, hi = master.x_min_m, master.x_max_m
 
         grabs: dict[int, tuple[float, float]] = {}  # client -> (pointer x, master x) at grab
 
@@ -79,7 +145,7 @@ class Viewer:
             if not np.isfinite(px):
                 return
             if event.phase == "start" or event.client_id not in grabs:
-                grabs[event.client_id] = (px, self.runner.sim.state["x_m"])
+                grabs[event.client_id] = (px, self.runner.view.state["x_m"])
             p0, x0 = grabs[event.client_id]
             # the hand moves as much as the pointer did: grabbing off-centre causes no jump
             self.runner.set_operator_target(float(np.clip(x0 + (px - p0) / W, lo, hi)))
@@ -91,15 +157,18 @@ class Viewer:
 
     # -- frames --------------------------------------------------------------------------
     def frame(self) -> None:
+        """One refresh: scene, controls, charts, and a notification for a new fault."""
         r = self.runner
-        with r.lock:
-            s = r.sim.state
-            twin = r.twin.state if r.twin is not None else None
-            env = r.sim.scenario.environment
-            params = r.sim.params
-            fault = r.fault
-            new = r.ring.last(max(1, int((r.sim.t - self._last_t) / params.T_s)))
-            self._last_t = r.sim.t
+        v = r.view
+        s, twin, params, fault = v.state, v.twin_state, v.params, v.fault
+        env = v.scenario.environment
+        # the samples since the last frame (a little more, then cut at the last one seen)
+        new = r.samples(max(params.T_s, v.t - self._last_t) + 0.1 if v.t >= self._last_t else v.t + 0.1,
+                        channels=FRAME_CHANNELS)
+        if new.shape[1] and new[I_T, -1] >= self._last_t:
+            new = new[:, new[I_T] > self._last_t]
+        if new.shape[1]:
+            self._last_t = float(new[I_T, -1])
         if env != self._env:
             self._env = env
             self.scene.build_environment(env, params)
@@ -137,11 +206,20 @@ class Viewer:
             self._stop.wait(max(0.0, delay))
 
     def start(self) -> None:
+        """Start the refresh thread."""
         self._thread = threading.Thread(target=self._loop, name="yanksim-viewer", daemon=True)
         self._thread.start()
 
     def stop(self) -> None:
+        """Stop refreshing, drop every websocket connection, stop viser (within ~1 s)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
         if self._thread is not None:
             self._thread.join(2.0)
-        self.server.stop()
+        loop = self.server.get_event_loop()
+        for conn in list(self._connections.open):
+            with contextlib.suppress(RuntimeError):  # the loop may be closed already
+                loop.call_soon_threadsafe(conn.transport.abort)
+        with contextlib.suppress(RuntimeError, asyncio.CancelledError):
+            self.server.stop()

@@ -7,6 +7,7 @@ import time
 import numpy as np
 import pytest
 
+from app.pair import MODE_SWITCHES_KEPT
 from app.runner import Runner
 
 
@@ -39,21 +40,21 @@ def test_concurrent_commands_while_the_runner_runs():
         ("y1", np.linspace(1000, 4000, 60)), ("w1", np.linspace(100, 300, 60)),
         ("y2", np.linspace(50, 100, 60)), ("alpha", np.linspace(0.3, 0.7, 60))))]
     threads.append(threading.Thread(target=toggler))
-    t0 = r.sim.t
+    t0 = r.view.t
     for t in threads:
         t.start()
     for t in threads:
         t.join(30)
     time.sleep(0.05)
-    p = r.sim.params
+    p = r.view.params
     r.stop()
     assert not errors
     assert (p.controller.y1, p.controller.w1, p.controller.y2, p.filter.alpha) == (
         last["y1"], last["w1"], last["y2"], last["alpha"])  # every accepted change visible
     assert p.controller.force_control == "P"
-    assert len([s for s in r.mode_switches]) == 50  # the runner keeps the last 50
-    assert r.sim.t > t0 and r.stats.errors == 0 and r.fault == ""
-    assert np.all(np.isfinite(r.recording(1.0)))
+    assert len(r.view.mode_switches) == MODE_SWITCHES_KEPT  # the runner keeps the last 50
+    assert r.view.t > t0 and r.view.errors == 0 and r.view.fault == ""
+    assert np.all(np.isfinite(r.samples(1.0)))
 
 
 def test_concurrent_http_patches_and_mode_switches(server):

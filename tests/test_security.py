@@ -45,3 +45,38 @@ def test_no_endpoint_takes_a_path(server):
 
 def test_recordings_are_bounded(server):
     assert server.client.get("/api/recording", params={"seconds": 31}).status_code == 422
+
+
+def test_host_policy_answers_the_names_it_was_started_for():
+    from app.hosts import HostPolicy
+
+    p = HostPolicy("127.0.0.1", ports=(8000, 8080))
+    for ok in ("127.0.0.1", "127.0.0.1:8000", "localhost:8080", "LOCALHOST", "[::1]:8000", None):
+        assert p.host_ok(ok), ok
+    for bad in ("evil.example", "evil.example:8000", "127.0.0.1.evil.example", "[::2]:8000", ""):
+        assert not p.host_ok(bad), bad
+    assert HostPolicy("0.0.0.0").hosts == HostPolicy().hosts  # any interface: names must be allowed
+    assert HostPolicy("10.1.2.3").host_ok("10.1.2.3:8000")
+    assert HostPolicy("0.0.0.0", allow=["lab-pc"]).host_ok("lab-pc:8000")
+
+
+def test_host_policy_answers_only_pages_of_this_server():
+    from app.hosts import HostPolicy
+
+    p = HostPolicy("127.0.0.1", ports=(8000, 8080))
+    assert p.origin_ok(None)  # not a browser
+    for ok in ("http://127.0.0.1:8000", "http://localhost:8080", "http://[::1]:8000"):
+        assert p.origin_ok(ok), ok
+    for bad in ("http://evil.example", "http://127.0.0.1:9999", "null", "file://", "http://127.0.0.1",
+                "ftp://127.0.0.1:8000", "http://[bad"):
+        assert not p.origin_ok(bad), bad
+    why = p.refusal("evil.example", None)
+    assert "evil.example" in why and "--allow-host" in why
+
+
+def test_cli_takes_allowed_hosts_and_connection_limits():
+    from app.cli import build_parser
+
+    a = build_parser().parse_args(["serve", "--allow-host", "lab-pc", "--allow-host", "lab-pc.local",
+                                   "--max-connections", "64", "--head-timeout", "2"])
+    assert a.allow_host == ["lab-pc", "lab-pc.local"] and a.max_connections == 64 and a.head_timeout == 2.0

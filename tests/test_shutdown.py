@@ -1,4 +1,5 @@
-"""Ctrl-C and SIGTERM stop the runner and both servers within 2 s and free the ports."""
+"""Ctrl-C and SIGTERM stop the runner and both servers within 2 s and free the ports,
+also with a websocket client that never reads (issue 9, item 12)."""
 
 import signal
 import socket
@@ -6,7 +7,8 @@ import time
 
 import pytest
 
-from tests.conftest import start_server
+from app.launch import start_server
+from tools import viser_wire
 
 
 def port_free(port: int) -> bool:
@@ -29,10 +31,22 @@ def test_signal_stops_everything_within_2_s(sig):
     s.proc.send_signal(sig)
     s.proc.wait(10)
     took = time.monotonic() - t
-    out = s.proc.stdout.read()
+    out = s.output()
     assert took < 2.0, f"took {took:.2f} s"
     assert port_free(s.port) and port_free(s.viser_port)
     assert "Traceback" not in out
+
+
+def test_12_a_client_that_never_reads_does_not_hold_the_shutdown():
+    s = start_server("--scenario", "nail")
+    stuck = viser_wire.stuck_socket(s.viser_port)
+    s.client.put("/api/operator", json={"kind": "hammer"})
+    time.sleep(3.0)  # the server's writes to it back up
+    s.client.close()
+    took = s.stop()
+    stuck.close()
+    assert took < 2.0, f"took {took:.2f} s"  # the old server took 6-8 s
+    assert port_free(s.port) and port_free(s.viser_port)
 
 
 def test_default_binds_localhost_only():
