@@ -307,14 +307,19 @@ class Runner:
 
     def _loop(self) -> None:
         wake = self._commands.wake
+        next_tick = self.clock()
         while not self._stop.is_set():
-            wake.wait(self.period_s)
+            wake.wait(max(0.0, next_tick - self.clock()))
             wake.clear()
             try:
+                if self.clock() < next_tick:  # woken by a command: apply it, run no chunk
+                    self._commands.drain(self._publish)
+                    continue
                 self.tick()
             except Exception:  # never let the runner die
                 self.errors.add()
                 self._error_log.warning("runner tick failed", exc_info=True)
+            next_tick = self.clock() + self.period_s
 
     def start(self) -> None:
         """Warm every path up, then start the runner thread."""
