@@ -156,7 +156,7 @@ def test_commands_are_validated_before_anything_changes():
     with pytest.raises(ValueError, match="target_m"):
         r.set_operator_target(1.0)
     with pytest.raises(ValueError, match="operator"):
-        r.set_operator("robot")
+        r.set_operator("teleport")
     assert r.view.speed == 1.0 and r.view.force_control == "PD" and not r.view.paused
 
 
@@ -168,7 +168,8 @@ def test_a_diverging_parameter_is_refused_naming_it_and_the_run_goes_on():
         with pytest.raises(ValueError, match=f"^{name}=.*diverges") as e:
             r.set_params(**changes)
         assert "nothing changed" in str(e.value)
-    r.set_params(**{"hammer_period_s": 5e-324})  # harmless while the hand drives the master
+    # an identified friction no motor has: harmless while the hand holds the master still
+    r.set_params(**{"master.viscous_n_Nspm": 1e12})
     with pytest.raises(ValueError, match="operator='hammer'.*diverges"):
         r.set_operator("hammer")  # ... but the hammer script would diverge with it
     t0 = r.view.t
@@ -297,9 +298,9 @@ def test_a_moving_run_refuses_what_diverges_once_it_moves():
     r, clock = make(scenario="nail")
     r.set_operator("hammer")
     run_for(r, clock, 0.5)
-    with pytest.raises(ValueError, match="^master.coulomb_N=1e[+]308: the simulation diverges"):
-        r.set_params(**{"master.coulomb_N": 1e308})
-    assert r.view.params.master.coulomb_N == 0.0
+    with pytest.raises(ValueError, match="^master.viscous_n_Nspm=1000000000000.0: the simulation diverges"):
+        r.set_params(**{"master.viscous_n_Nspm": 1e12})
+    assert r.view.params.master.viscous_n_Nspm == 1.0
 
 
 def test_parameters_that_diverge_by_themselves_do_not_loop_forever(caplog):
@@ -317,7 +318,7 @@ def test_parameters_that_diverge_by_themselves_do_not_loop_forever(caplog):
 
 def test_a_set_that_diverges_even_after_recovery_ends_at_table_i_and_paused():
     r, clock = make(scenario="nail")
-    r.set_params(hammer_period_s=5e-324)  # harmless while the hand drives ...
+    r.set_params(**{"master.viscous_n_Nspm": 1e12})  # harmless while the hand holds still ...
     run_for(r, clock, 1.5)  # ... so it becomes the last set that ran
     r.command(lambda pair: pair.set_operator("hammer"))  # past the trial: its script diverges
     run_for(r, clock, 1.0)
