@@ -36,6 +36,7 @@ from core.params import FORCE_CONTROL_MODES, parameter_names
 from core.simulation import samples_csv
 
 from . import __version__
+from .feel import add_feel_route
 from .hosts import HostPolicy
 from .pair import OPERATOR_KINDS
 from .runner import SPEED_RANGE, Runner
@@ -421,7 +422,7 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
                               "SI units throughout. Every write goes through the same command path as "
                               "the GUI; refused input is a 422 naming the field, the value and the "
                               "rule, and changes nothing.")
-    app.add_middleware(RequestGuard, policy=policy or HostPolicy())
+    app.add_middleware(RequestGuard, policy=policy or HostPolicy())  # (websockets: see add_feel_route)
     exports = threading.BoundedSemaphore(MAX_EXPORTS)
 
     @app.exception_handler(RequestValidationError)
@@ -630,4 +631,16 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
         return _Stream(stream(_csv_pieces(data)), permit, media_type="text/csv",
                        headers={"Content-Disposition": 'attachment; filename="yanksim.csv"'})
 
+    @app.get("/api/input-log", responses={200: {
+        "description": "core.replay's input log: a state checkpoint, the parameters, scenario and "
+                       "operator then, and every input since with its control step",
+        "content": {"application/json": {"schema": {"type": "object"}}}}})
+    def input_log(seconds: float = Query(10.0, gt=0, le=MAX_RECORDING_S, allow_inf_nan=False,
+                                         description="reach at least N seconds back (or to the last reset)")):
+        """The input log of the main run: replay it with ``core.replay(log)`` (bit for bit)
+        or ``yanksim replay FILE --force-control P`` (the same hand through the other mode)."""
+        return JSONResponse(runner.input_log(seconds))
+
+    host_policy = policy or HostPolicy()
+    add_feel_route(app, runner, lambda host, origin: not host_policy.refusal(host, origin))
     return app

@@ -47,25 +47,45 @@ def summary(r) -> dict:
     return s
 
 
-def cmd_run(a) -> int:
-    import core
-
-    overrides = parse_sets(a.set)
-    r = core.simulate(a.scenario, a.force_control, a.duration, **overrides)
+def _write_and_summarise(r, out: str | None) -> int:
+    """Write a Result to --out (.csv or .npz) if given, print its summary; exit code."""
+    if out and not out.endswith((".csv", ".npz")):
+        raise ValueError(f"--out {out!r}: must end in .csv or .npz")
     s = summary(r)
-    if a.out:
-        if a.out.endswith(".csv"):
-            r.to_csv(a.out)
-        elif a.out.endswith(".npz"):
-            r.to_npz(a.out)
-        else:
-            raise ValueError(f"--out {a.out!r}: must end in .csv or .npz")
-        s["out"] = a.out
+    if out:
+        (r.to_csv if out.endswith(".csv") else r.to_npz)(out)
+        s["out"] = out
     for k, v in s.items():
         if isinstance(v, float):
             v = "nan" if math.isnan(v) else f"{v:.4g}"
         print(f"{k:>18}: {v}")
     return 1 if r.fault else 0
+
+
+def cmd_run(a) -> int:
+    """`yanksim run`: one headless simulation."""
+    import core
+
+    r = core.simulate(a.scenario, a.force_control, a.duration, **parse_sets(a.set))
+    return _write_and_summarise(r, a.out)
+
+
+def cmd_replay(a) -> int:
+    """`yanksim replay FILE`: an input log (GET /api/input-log) run headless, unchanged
+    (bit for bit the live run) or with pinned changes (another mode, filter, gains)."""
+    import json
+
+    import core
+
+    try:
+        with open(a.file) as f:
+            log = json.load(f)
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{a.file!r}: cannot read an input log ({e})") from None
+    changes = parse_sets(a.set)
+    if a.force_control:
+        changes["force_control"] = a.force_control
+    return _write_and_summarise(core.replay(log, **changes), a.out)
 
 
 def cmd_bench(a) -> int:
@@ -139,6 +159,14 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--readme", default="auto", help="README whose Results block to rewrite ('auto': the "
                     "repository's, when --out is its docs/results; '' for none)")
     rp.set_defaults(fn=cmd_reproduce)
+    rl = sub.add_parser("replay", help="run an input log of the live app (GET /api/input-log) headless")
+    rl.add_argument("file", help="the input log (JSON)")
+    rl.add_argument("--force-control", choices=list(core.FORCE_CONTROL_MODES),
+                    help="replay the same hand input in this mode")
+    rl.add_argument("--set", action="append", metavar="NAME=VALUE",
+                    help="a parameter pinned for the whole replay, e.g. --set w2=10")
+    rl.add_argument("--out", help="write the samples to FILE.csv or FILE.npz")
+    rl.set_defaults(fn=cmd_replay)
     from . import sweep_cli  # `yanksim sweep` lives in its own module
 
     sweep_cli.add_parser(sub)

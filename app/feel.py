@@ -101,15 +101,16 @@ class FeelFeed:
         return msg
 
 
-def add_feel_route(app, runner, origin_ok=lambda origin: True) -> None:
-    """Register ``/ws/feel`` on a FastAPI app; ``origin_ok(origin)`` decides whether a
-    page's websocket may connect (the server's Host/Origin policy)."""
+def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
+    """Register ``/ws/feel`` on a FastAPI app; ``allowed(host, origin)`` decides whether a
+    page's websocket may connect (the server's Host/Origin policy: HTTP middleware does
+    not see websockets)."""
     from fastapi import WebSocket, WebSocketDisconnect
 
     @app.websocket("/ws/feel")
     async def feel(ws: WebSocket):
         """The feel feed (see app.feel): contact for sound and rumble, gamepad targets in."""
-        if not origin_ok(ws.headers.get("origin")):
+        if not allowed(ws.headers.get("host"), ws.headers.get("origin")):
             await ws.close(code=1008)
             return
         await ws.accept()

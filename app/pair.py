@@ -27,6 +27,7 @@ import numpy as np
 
 import core
 from core.params import FORCE_CONTROL_MODES
+from core.replay import InputRecorder
 
 from .ring import Ring
 from .stats import RateLimitedLog
@@ -38,6 +39,8 @@ OPERATOR_KINDS: tuple[str, ...] = tuple(core.OPERATORS)
 LIVE_PERIOD_MIN_S = core.SimParams().T_s  # the recording and charts hold 30 s at this rate
 LIVE_SUBSTEPS_PER_S = 2e6  # physics sub-steps per simulated second one run may cost (20x Table I's)
 MODE_SWITCHES_KEPT = 50
+INPUT_CHECKPOINT_STEPS = 20_000  # a state checkpoint of the input log every 2 s at 10 kHz
+INPUT_CHECKPOINTS_KEPT = 17  # so the log always reaches 30 s back (the recording's length)
 RING_MARGIN_S = 2.0  # the rings hold this much more than a recording, so one copied piece
                      # by piece is not overwritten at its old end while it is copied
 
@@ -71,6 +74,9 @@ class SimPair:
         self.check_live(params, twin=False)
         self.main = core.Simulation(params, scenario, buffer=self._chunk_cap(params) + 1)
         self.main.set_operator("hand")  # the mouse-driven hand in every scenario
+        # every input to the main run, at the step it landed: replays it bit for bit
+        self.inputs = InputRecorder(self.main, checkpoint_steps=INPUT_CHECKPOINT_STEPS,
+                                    keep=INPUT_CHECKPOINTS_KEPT)
         self.twin: core.Simulation | None = None
         capacity = int(round((record_seconds + RING_MARGIN_S) / LIVE_PERIOD_MIN_S))
         channels = len(core.CHANNELS)
@@ -145,6 +151,7 @@ class SimPair:
         if new.controller.force_control != self.main.force_control:
             self.mode_switches.append((self.main.t, new.controller.force_control))
         self.main.set_params(new)
+        self.inputs.record("params")
         if self.twin is not None:
             self.twin.set_params(new.replace(force_control=other_mode(new.controller.force_control)))
         self._clean_steps = 0
@@ -157,7 +164,10 @@ class SimPair:
         for s in self.sims():
             if s.operator != "hand":
                 s.set_operator("hand")
+                if s is self.main:
+                    self.inputs.record("operator", "hand")
             s.set_operator_target(x_m)
+        self.inputs.record("target", float(x_m))
 
     def set_operator(self, kind: str) -> None:
         """Who acts on the master, in both runs."""
@@ -165,6 +175,7 @@ class SimPair:
             raise ValueError(f"operator={kind!r}: must be one of {list(OPERATOR_KINDS)}")
         for s in self.sims():
             s.set_operator(kind)
+        self.inputs.record("operator", kind)
 
     def set_scenario(self, name: str) -> None:
         """Switch both runs to scenario ``name`` and start it, with the hand on the master."""
@@ -210,6 +221,7 @@ class SimPair:
             self.twin = None
 
     def _restarted(self) -> None:
+        self.inputs.restart()  # a reset starts the step count, and the input log, again
         self._held.clear()
         if self.twin is not None:
             self.twin.restore(self.main.snapshot())
@@ -250,6 +262,7 @@ class SimPair:
                 self._held[id(s)] = last
             raise
         self._held.clear()
+        self.inputs.checkpoint()
         done = len(res)
         bad = self.main.fault or (self.twin.fault if self.twin is not None else "")
         if bad:
@@ -309,6 +322,7 @@ class SimPair:
         for s, snap in zip(self.sims(), snaps, strict=True):
             s.restore(snap)
         self._clear_rings()
+        self.inputs.restart()
 
     def mark(self, twin: bool = False) -> tuple[int, int, int, float]:
         """(epoch, samples written, samples held, T_s) of a ring: where a copy in pieces

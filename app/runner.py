@@ -253,6 +253,20 @@ class Runner:
             k -= m
         return out[:, k:]
 
+    def input_log(self, seconds: float) -> dict:
+        """The input log (core.replay) reaching at least ``seconds`` back, or to the last
+        reset: a state checkpoint and every input since, each at the control step the
+        runner applied it. ``core.replay`` of it reproduces the main run bit for bit."""
+        if isinstance(seconds, bool) or not isinstance(seconds, (int, float)) \
+                or not (math.isfinite(seconds) and seconds >= 0):
+            raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
+        from . import __version__
+
+        def take(pair: SimPair):
+            since = pair.main.steps - int(round(seconds / pair.main.params.T_s))
+            return pair.inputs.log(since_step=max(0, since), version=__version__)
+        return self.command(take, changes=False).to_json()
+
     # -- the loop (the runner thread) ----------------------------------------------------
     def tick(self) -> int:
         """One wake-up: apply queued commands, then run the steps owed (at most one

@@ -21,6 +21,7 @@ from .params import (
     SimParams,
 )
 from .records import CHANNEL_DOC, CHANNELS
+from .replay import InputLog, InputRecorder, replay
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
 from .sweep import StudyInterrupted, study, sweep  # (imports core.designs and core.batch too)
@@ -29,7 +30,8 @@ __all__ = [
     "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
     "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
     "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
-    "Result", "Simulation", "simulate", "StudyInterrupted", "study", "sweep", "batch", "controller",
-    "designs", "environments", "filters",
-    "guard", "metrics", "observers", "operators", "plant", "records",
+    "InputLog", "InputRecorder", "replay", "Result", "Simulation", "simulate",
+    "StudyInterrupted", "study", "sweep",
+    "batch", "controller", "designs", "environments", "filters", "guard", "metrics",
+    "observers", "operators", "plant", "records",
 ]

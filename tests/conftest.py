@@ -23,6 +23,29 @@ def server():
         s.stop()
 
 
+@pytest.fixture(autouse=True)
+def _restore_server(request):
+    """Tests that use the shared server leave it as they found it: Table I, the free
+    scenario, PD, running at 1x, no twin (so no test depends on another's leftovers)."""
+    yield
+    if "server" not in request.fixturenames:
+        return
+    s = request.getfixturevalue("server")
+    if s.proc.poll() is not None:
+        return
+    import core
+
+    c = s.client
+    default = core.SimParams().flat()
+    now = c.get("/api/params").json()["params"]
+    changed = {k: v for k, v in default.items() if now.get(k) != v}
+    if changed:
+        assert c.patch("/api/params", json=changed).status_code == 200, changed
+    c.put("/api/compare", json={"on": False})
+    c.put("/api/run", json={"paused": False, "speed": 1.0})
+    c.put("/api/scenario", json={"name": "free"})
+
+
 @pytest.fixture(scope="session")
 def browser():
     from playwright.sync_api import sync_playwright
