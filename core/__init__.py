@@ -7,11 +7,26 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 >>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
 """
 
-from . import controller, environments, filters, guard, metrics, observers, operators, plant, records
+from . import (
+    architectures,
+    channel,
+    controller,
+    environments,
+    filters,
+    guard,
+    metrics,
+    observers,
+    operators,
+    passivity,
+    plant,
+    records,
+)
+from .architectures import ARCHITECTURES
 from .controller import FORCE_CONTROL_MODES
 from .environments import ENVIRONMENTS
 from .operators import OPERATORS
 from .params import (
+    ChannelParams,
     ControllerParams,
     EnvironmentParams,
     FilterParams,
@@ -20,15 +35,17 @@ from .params import (
     PlantParams,
     SimParams,
 )
+from .passivity import PASSIVITY_MODES
 from .records import CHANNEL_DOC, CHANNELS
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
 from .sweep import sweep
 
 __all__ = [
-    "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
-    "ControllerParams", "EnvironmentParams", "FilterParams", "ObserverParams",
-    "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
-    "Result", "Simulation", "simulate", "sweep", "controller", "environments", "filters",
-    "guard", "metrics", "observers", "operators", "plant", "records",
+    "ARCHITECTURES", "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
+    "PASSIVITY_MODES", "ChannelParams", "ControllerParams", "EnvironmentParams", "FilterParams",
+    "ObserverParams", "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
+    "Result", "Simulation", "simulate", "sweep", "architectures", "channel", "controller",
+    "environments", "filters", "guard", "metrics", "observers", "operators", "passivity", "plant",
+    "records",
 ]

@@ -9,10 +9,18 @@ no Python object, so it runs without the GIL. One control period, at t_k = k T:
 1. sensors: encoder reading and pseudo-derivative velocity of each plant;
 2. DOB and RFOB (eqs. 5-9) with the motor force applied over the last period;
 3. yank: alpha-beta-gamma filter (eqs. 34-39) or the Euler + low-pass baseline;
-4. controller (eqs. 31-33) -> motor force m_n a_des + f_dis_hat, saturated (eq. 8);
-   the operator (its hand target, or the operator robot's own loops);
+4. the link (:func:`bilateral`): the ports' energies (core.passivity), each side's
+   packet through the channel (core.channel), each side's command from its own signals
+   and the other side's delayed ones (core.architectures; the paper's eqs. 31-33 by
+   default), the passivity controller; then the motor forces (eq. 8: m_n a_des +
+   f_dis_hat on an acceleration-controlled side), saturated; the operator (its hand
+   target, or the operator robot's own loops);
 5. physics: ``substeps`` semi-implicit Euler sub-steps with those forces held;
 6. the divergence guard (core.guard): a runaway state stops the call there.
+
+With no delay, jitter or loss and the default architecture the link reduces, operation
+for operation, to eqs. (31)-(33) on the current signals of both sides: the output is
+bit-identical to the kernel before the channel existed (tests/test_channel.py).
 
 It returns the number of periods completed; ``S[0].fault`` holds the fault code.
 """
@@ -21,13 +29,24 @@ from __future__ import annotations
 
 from numba import njit
 
-from .controller import desired_accelerations
+from .architectures import (
+    ACCELERATION,
+    FORCE_POSITION,
+    FOUR_CHANNEL,
+    acceleration_master,
+    acceleration_slave,
+    lag_derivative,
+    position_pd,
+    wave_pd_force,
+)
+from .channel import transfer
 from .environments import environment_force
 from .filters import EULER_LP, yank_step
 from .guard import NONE, plant_fault
 from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
-from .plant import acceleration, motor_force, sense
+from .passivity import TDPA, WAVE, damper, device_energy, port_energy, wave_master, wave_slave
+from .plant import acceleration, actuate, motor_force, sense
 
 
 @njit(cache=True, inline="always")
@@ -39,13 +58,93 @@ def _estimate(ps, pp, p, a_v, inv_T):
 
 
 @njit(cache=True, inline="always")
+def bilateral(s, p, T, inv_T):
+    """Step 4 of the period: the link between the sides. Returns the motor force commands
+    (u_m, u_s) before saturation and leaves the passivity observers in s.link.po_m, po_s.
+
+    Each side computes in its own frame from its own signals and what it holds of the
+    other's (``rx_*``, scaled by the derived x_/f_/e_ factors, 1 without scaling)."""
+    ch, d, c = p.channel, p.derived, p.controller
+    m, sl, lk = s.master, s.slave, s.link
+    arch = ch.architecture
+    pas = ch.passivity
+    wave = pas == WAVE
+    # the ports' energies: the passivity observer runs in every mode
+    h_m = device_energy(m.v_est, m.x_enc, p.master)
+    h_s = device_energy(sl.v_est, sl.x_enc, p.slave)
+    p_m = -m.f * m.v_est - (h_m - lk.h_m) * inv_T
+    p_s = -sl.f * sl.v_est - (h_s - lk.h_s) * inv_T
+    lk.h_m, lk.h_s = h_m, h_s
+    lk.e_in_m, lk.e_out_m = port_energy(lk.e_in_m, lk.e_out_m, T * p_m)
+    lk.e_in_s, lk.e_out_s = port_energy(lk.e_in_s, lk.e_out_s, T * p_s)
+    # both packets through the channel
+    k = s.step
+    aux_m = lk.wave_m if wave else m.yank
+    aux_s = lk.wave_s if wave else sl.yank
+    transfer(lk.m2s, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+             m.x_enc, m.v_est, m.f, aux_m, lk.e_in_m)
+    transfer(lk.s2m, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+             sl.x_enc, sl.v_est, sl.f, aux_s, lk.e_in_s)
+    rm, rs = lk.s2m, lk.m2s  # what the master holds of the slave, and the slave of the master
+    lk.po_m = d.e_s2m * rm.rx_e - lk.e_out_m
+    lk.po_s = d.e_m2s * rs.rx_e - lk.e_out_s
+    # the other side's signals in this side's frame
+    x_s, v_s = d.x_s2m * rm.rx_x, d.x_s2m * rm.rx_v
+    f_s, y_s = d.f_s2m * rm.rx_f, d.f_s2m * rm.rx_aux
+    x_m, v_m = d.x_m2s * rs.rx_x, d.x_m2s * rs.rx_v
+    f_m, y_m = d.f_m2s * rs.rx_f, d.f_m2s * rs.rx_aux
+    mn_m, mn_s = p.master.mass_n_kg, p.slave.mass_n_kg
+    dob_m = dob_s = False
+    if wave:
+        b = ch.wave_impedance
+        f_wm, lk.wave_m = wave_master(m.v_est, rm.rx_aux, b, d.sqrt_2b)
+        c_m = -f_wm
+        u_w = rs.rx_aux
+        if arch == FORCE_POSITION:
+            v_sd, lk.wave_s = wave_slave(u_w, sl.f, b, d.sqrt_2b)
+            c_s = position_pd(lk.x_sd - sl.x_enc, v_sd - sl.v_est, c, mn_s)
+            dob_s = True
+        else:  # position-position: the slave's servo force goes back
+            kp, kd = d.pp_s * mn_s * c.y1, d.pp_s * mn_s * c.w1
+            c_s = wave_pd_force(lk.x_sd, sl.x_enc, u_w, sl.v_est, kp, kd, b, d.sqrt_2b)
+            v_sd, lk.wave_s = wave_slave(u_w, c_s, b, d.sqrt_2b)
+        lk.x_sd += T * v_sd
+    elif arch == ACCELERATION:
+        c_m = acceleration_master(m.x_enc - x_s, m.v_est - v_s, m.f + f_s, m.yank + y_s, c, d, mn_m)
+        c_s = acceleration_slave(x_m - sl.x_enc, v_m - sl.v_est, f_m + sl.f, y_m + sl.yank, c, d, mn_s)
+        dob_m = dob_s = True
+    elif arch == FORCE_POSITION:
+        c_m = -f_s
+        c_s = position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
+        dob_s = True
+    elif arch == FOUR_CHANNEL:
+        lk.acc_m = lag_derivative(lk.acc_m, lk.vprev_m, v_s, inv_T, d.a_acc)
+        lk.vprev_m = v_s
+        lk.acc_s = lag_derivative(lk.acc_s, lk.vprev_s, v_m, inv_T, d.a_acc)
+        lk.vprev_s = v_m
+        c_m = (-position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m) + mn_m * lk.acc_m
+               + p.master.viscous_n_Nspm * v_s + 0.5 * (m.f - f_s))
+        c_s = (position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s) + mn_s * lk.acc_s
+               + p.slave.viscous_n_Nspm * v_m + 0.5 * (sl.f - f_m))
+    else:  # position-position
+        c_m = -d.pp_m * position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m)
+        c_s = d.pp_s * position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
+    if pas == TDPA:
+        c_m = damper(c_m, m.v_est, lk.po_m, p_m, T, p.master.force_limit_N)
+        c_s = damper(c_s, sl.v_est, lk.po_s, p_s, T, p.slave.force_limit_N)
+    u_m = c_m + m.f_dis if dob_m else c_m
+    u_s = c_s + sl.f_dis if dob_s else c_s
+    return u_m, u_s
+
+
+@njit(cache=True, inline="always")
 def control_period(s, p, o):
     """Advance state record s one control period under parameters p; write the sample
     (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
     guard's fault code (0: none)."""
     T = p.T_s
     inv_T = 1.0 / T
-    d, f, c = p.derived, p.filter, p.controller
+    d, f = p.derived, p.filter
     op = d.operator
     m, sl, rb = s.master, s.slave, s.robot
     use_lp = f.yank_source == EULER_LP
@@ -55,15 +154,10 @@ def control_period(s, p, o):
     _estimate(sl, p.slave, p, d.a_v_slave, inv_T)
     yank_step(m, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
     yank_step(sl, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
-    # 4: controller, eqs. (18)-(19), (31)-(33)
-    e_p = m.x_enc - sl.x_enc
-    e_v = m.v_est - sl.v_est
-    e_f = m.f + sl.f
-    e_y = m.yank + sl.yank
-    a_m, a_s = desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
-                                     d.sigma1, d.sigma2, d.sigma3)
-    u_m = motor_force(m, p.master, a_m)
-    u_s = motor_force(sl, p.slave, a_s)
+    # 4: the link: channel, architecture (eqs. 18-19, 31-33 by default), passivity
+    c_m, c_s = bilateral(s, p, T, inv_T)
+    u_m = actuate(m, p.master, c_m)
+    u_s = actuate(sl, p.slave, c_s)
     # the operator: a scripted or commanded hand target through the hand's lag
     po = p.operator
     if op == HAMMER:
@@ -109,6 +203,7 @@ def control_period(s, p, o):
     o.nail_depth = depth
     o.target = x_t
     o.u_m, o.u_s = m.u, sl.u
+    o.channel_energy = s.link.po_m + s.link.po_s
     # 6: divergence guard
     fault = plant_fault(m, p.master)
     if fault == NONE:

@@ -15,8 +15,11 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
-from .controller import FORCE_CONTROL_MODES
+from .architectures import ARCHITECTURES, WAVE_ARCHITECTURES
+from .channel import CAPACITY_STEPS
+from .controller import FORCE_CONTROL_MODES, scaled_sigmas
 from .filters import YANK_SOURCES, check_alpha_beta_gamma
+from .passivity import PASSIVITY_MODES
 
 
 def _num(obj, name: str) -> float:
@@ -196,8 +199,7 @@ class ControllerParams(_Rules):
     @property
     def sigmas(self) -> tuple[float, float, float]:
         """(sigma1, sigma2, sigma3) of eqs. (32)-(33)."""
-        eta = self.eta
-        return eta / (eta + 1.0), 1.0 / (eta + 1.0), 1.0 / (self.k_es_n_Npm + self.k_em_n_Npm)
+        return scaled_sigmas(self.k_es_n_Npm, self.k_em_n_Npm)[:3]
 
     def with_eta(self, eta: float) -> ControllerParams:
         """Same sigma3 (k_es + k_em kept), the split between the sides set by eta."""
@@ -291,12 +293,74 @@ class EnvironmentParams(_Rules):
 
 
 @dataclass(frozen=True)
+class ChannelParams(_Rules):
+    """The link between master and slave: communication channel (core.channel),
+    bilateral architecture (core.architectures), passivity (core.passivity), scaling.
+
+    delay_s: one-way delay, the same each way, in whole control periods
+    (round(delay_s / T_s)); 0 is the delay-free loop. jitter_s: the largest random extra
+    delay of a packet (uniform in whole periods; packets keep their order). delay_s +
+    jitter_s may be at most the ring buffer's 5500 control periods (0.55 s at 10 kHz).
+    loss: probability that a packet is lost (the receiver holds the last value), 0-1.
+    seed: of the jitter and loss draws, applied at the next reset (runs repeat exactly).
+    architecture: "acceleration" (the paper, eqs. 31-33), "position-position",
+    "force-position", "four-channel" (Lawrence 1993); see core.architectures.
+    passivity: "off", "tdpa" (passivity observer and variable damper) or "wave" (wave
+    variables, for position-position and force-position only); wave_impedance: the wave
+    impedance b [N s/m] (20: between the devices' 1 N s/m and the hand's 20 N s/m).
+    position_scale, force_scale: the slave follows position_scale x_m; the operator feels
+    force_scale times the slave's force (core.controller says how eqs. 31-33 change).
+    Wave mode needs both scales 1 (a scaled wave channel is not passive).
+    """
+
+    delay_s: float = 0.0
+    jitter_s: float = 0.0
+    loss: float = 0.0
+    seed: int = 0
+    architecture: str = "acceleration"
+    passivity: str = "off"
+    wave_impedance: float = 20.0
+    position_scale: float = 1.0
+    force_scale: float = 1.0
+
+    RULES: ClassVar = {"nonneg": ("delay_s", "jitter_s"),
+                       "positive": ("wave_impedance", "position_scale", "force_scale"),
+                       "finite": ("loss",)}
+    CHOICES: ClassVar = {"architecture": ARCHITECTURES, "passivity": PASSIVITY_MODES}
+    OUTER: ClassVar = {"loss": {"ge": 0.0, "le": 1.0}, "seed": {"ge": 0, "lt": 2 ** 63}}
+
+    def _check(self):
+        if not 0.0 <= self.loss <= 1.0:
+            raise ValueError(f"loss={self.loss!r}: must be a probability in [0, 1]")
+        sd = self.seed
+        if isinstance(sd, bool) or not isinstance(sd, int) or not 0 <= sd < 2 ** 63:
+            raise ValueError(f"seed={sd!r}: must be an integer in [0, 2**63)")
+        if self.passivity == "wave":
+            if self.architecture not in WAVE_ARCHITECTURES:
+                raise ValueError(f"passivity='wave' with architecture={self.architecture!r}: wave "
+                                 f"variables need an architecture that sends velocity and returns "
+                                 f"force, one of {WAVE_ARCHITECTURES}")
+            if self.position_scale != 1.0 or self.force_scale != 1.0:
+                raise ValueError(f"passivity='wave' with position_scale={self.position_scale!r}, "
+                                 f"force_scale={self.force_scale!r}: wave mode needs both scales 1")
+
+    def check_capacity(self, T_s: float) -> None:
+        """delay_s + jitter_s within the ring buffer at control period T_s."""
+        total = round(self.delay_s / T_s) + round(self.jitter_s / T_s)
+        if total > CAPACITY_STEPS:
+            raise ValueError(
+                f"delay_s + jitter_s = {self.delay_s + self.jitter_s:g} s: must be at most the channel "
+                f"buffer's {CAPACITY_STEPS} control periods, {CAPACITY_STEPS * T_s:g} s at T_s = {T_s:g} s")
+
+
+@dataclass(frozen=True)
 class SimParams:
     """Everything a simulation needs. ``SimParams()`` is the paper's set-up.
 
     T_s: control period (the paper's 10 kHz). substeps: physics sub-steps per control
     period (the motor force is held over them, as a DAC holds it). master, slave: the
     two LM2070-class motors; robot: the operator robot of experiment 1, the same motor.
+    channel: the link between the sides (delay, architecture, passivity, scaling).
     """
 
     T_s: float = CONTROL_PERIOD_S
@@ -309,6 +373,7 @@ class SimParams:
     controller: ControllerParams = field(default_factory=ControllerParams)
     operator: OperatorParams = field(default_factory=OperatorParams)
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
+    channel: ChannelParams = field(default_factory=ChannelParams)
 
     def __post_init__(self):
         if _num(self, "T_s") != CONTROL_PERIOD_S:
@@ -321,7 +386,7 @@ class SimParams:
         for name, cls in (("master", PlantParams), ("slave", PlantParams), ("robot", PlantParams),
                           ("observers", ObserverParams), ("filter", FilterParams),
                           ("controller", ControllerParams), ("operator", OperatorParams),
-                          ("environment", EnvironmentParams)):
+                          ("environment", EnvironmentParams), ("channel", ChannelParams)):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"{name}={getattr(self, name)!r}: must be a {cls.__name__}")
         if self.T_s != CONTROL_PERIOD_S:
@@ -329,6 +394,7 @@ class SimParams:
                            (self.filter, "lp_cutoff_radps"), (self.master, "velocity_cutoff_radps"),
                            (self.slave, "velocity_cutoff_radps"), (self.robot, "velocity_cutoff_radps")):
                 _below_nyquist(obj, n, self.T_s)
+        self.channel.check_capacity(self.T_s)
         if self.operator.hammer_period_s < 2.0 * self.T_s:
             raise ValueError(f"hammer_period_s={self.operator.hammer_period_s!r}: must be >= 2 T_s = "
                              f"{2.0 * self.T_s:g} s (a swing the control loop can represent)")

@@ -90,7 +90,13 @@ def sense(ps, pp, inv_T, a_v):
 def motor_force(ps, pp, a_des):
     """Eq. (8) turned into a current: k_n i_ref = m_n a_des + f_dis_hat, saturated at the
     force limit and stored in ps.u; returns the force the true k_t makes of it."""
-    u = pp.mass_n_kg * a_des + ps.f_dis
+    return actuate(ps, pp, pp.mass_n_kg * a_des + ps.f_dis)
+
+
+@njit(cache=True, inline="always")
+def actuate(ps, pp, u):
+    """The force command u = k_n i_ref, saturated at the force limit and stored in ps.u;
+    returns the force the true k_t makes of it."""
     if u > pp.force_limit_N:
         u = pp.force_limit_N
     elif u < -pp.force_limit_N:

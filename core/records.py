@@ -15,9 +15,15 @@ an index into a flat array):
   sigmas, the discrete poles of the lags, the environment and operator codes).
 - ``SAMPLE``: one output sample; the channels are its fields, documented in
   :data:`CHANNEL_DOC` (the one list of channels the API, CSV and charts read).
+- ``state.link`` (:data:`LINK`): the communication channel (core.channel): per direction
+  a ring buffer of the packets in flight and what the receiver holds, the random
+  generator, the passivity observers' energies (core.passivity) and the few states the
+  architectures keep (core.architectures). It is the bulk of the state record
+  (:data:`STATE_BYTES`): the ring holds 0.55 s of packets at 10 kHz.
 
-Every field is 8 bytes, so a record is also a flat float64 vector (``flat_index``):
-that is how :mod:`core.linearize` perturbs the state.
+Every field is 8 bytes (the ring buffers are arrays of 8-byte numbers), so a record is
+also a flat float64 vector (``flat_index``): that is how :mod:`core.linearize` perturbs
+the state.
 """
 
 from __future__ import annotations
@@ -27,6 +33,9 @@ import math
 
 import numpy as np
 
+from .architectures import ACCEL_CUTOFF_RADPS
+from .channel import N_COLS, N_SLOTS, steps
+from .controller import scaled_sigmas
 from .environments import ENVIRONMENTS
 from .operators import OPERATORS
 
@@ -47,6 +56,29 @@ PLANT_STATE = np.dtype([
     ("lp_prev", F8), ("lp1", F8), ("lp2", F8), ("lp3", F8),  # Euler + 3rd-order low-pass
 ], align=True)
 
+LINK_DIR = np.dtype([  # one direction of the channel (core.channel.transfer)
+    ("sent", I8),          # packets sent: the number of the next one
+    ("next", I8),          # the oldest packet not yet delivered (or dropped)
+    ("last_arrival", I8),  # arrival period of the newest packet sent (order-preserving jitter)
+    ("rx_x", F8), ("rx_v", F8), ("rx_f", F8), ("rx_aux", F8), ("rx_e", F8),  # held: newest delivered
+    ("ring", F8, (N_SLOTS, N_COLS)),  # packets in flight, columns core.channel.COLUMNS
+    ("arrival", I8, (N_SLOTS,)),      # their arrival period; -1 - arrival if lost
+], align=True)
+
+LINK = np.dtype([
+    ("rng", U8),           # splitmix64 state of the jitter and loss draws
+    ("e_in_m", F8), ("e_out_m", F8),  # energy into / out of the master port [J] (core.passivity)
+    ("e_in_s", F8), ("e_out_s", F8),  # same at the slave port
+    ("po_m", F8), ("po_s", F8),       # passivity observers W_m, W_s [J]
+    ("h_m", F8), ("h_s", F8),         # what each device stored last period [J]
+    ("wave_m", F8), ("wave_s", F8),   # the wave each side computed last (sent next period)
+    ("x_sd", F8),          # wave mode: the slave's position command, the integral of v_sd [m]
+    ("acc_m", F8), ("vprev_m", F8),  # four-channel: the master's estimate of the slave's
+    ("acc_s", F8), ("vprev_s", F8),  # acceleration and the velocity it last received; the slave's
+    ("s2m", LINK_DIR),     # slave -> master: what the master receives
+    ("m2s", LINK_DIR),     # master -> slave
+], align=True)
+
 STATE = np.dtype([
     ("step", I8),          # control periods since reset: the index of the next sample
     ("master", PLANT_STATE),
@@ -58,7 +90,9 @@ STATE = np.dtype([
     ("nail_depth", F8),    # [m]
     ("fault", I8),         # divergence-guard code (core.guard.FAULTS), 0: none
     ("fault_step", I8),
+    ("link", LINK),        # the channel, last: the hot fields above share cache lines
 ], align=True)
+STATE_BYTES = STATE.itemsize
 
 # (name, description with unit): the one list of output channels.
 CHANNEL_DOC: dict[str, str] = {
@@ -77,13 +111,16 @@ CHANNEL_DOC: dict[str, str] = {
     "target": "operator hand target, after the hand's lag [m]",
     "u_m": "master motor force command k_n i_ref after saturation [N]",
     "u_s": "slave motor force command k_n i_ref after saturation [N]",
+    "channel_energy": "passivity observers W_m + W_s (core.passivity): energy the teleoperator "
+                      "has absorbed as the channel shows it; < 0: it generated energy [J]",
 }
 CHANNELS: tuple[str, ...] = tuple(CHANNEL_DOC)
 SAMPLE = np.dtype([(c, F8) for c in CHANNELS], align=True)
 N_CHANNELS = len(CHANNELS)
 
 DERIVED = np.dtype([
-    ("sigma1", F8), ("sigma2", F8), ("sigma3", F8),  # eqs. (32)-(33)
+    ("sigma1", F8), ("sigma2", F8), ("sigma3", F8),  # eqs. (32)-(33), scaled (core.controller)
+    ("sigma3_s", F8),      # the slave's force gain: sigma3 times position_scale*force_scale
     ("w2", F8),            # force D gain in use: 0 in P force control (one code path)
     ("dt", F8),            # physics sub-step [s]
     ("a_v_master", F8), ("a_v_slave", F8), ("a_v_robot", F8),  # pseudo-derivative poles
@@ -92,6 +129,14 @@ DERIVED = np.dtype([
     ("a_target", F8),      # 1 - exp(-T / tau) of the hand's lag
     ("environment", I8),   # index in core.environments.ENVIRONMENTS
     ("operator", I8),      # index in core.operators.OPERATORS
+    ("delay_steps", I8), ("jitter_steps", I8),  # the channel's D and J_max [control periods]
+    ("ideal", I8),         # 1: no delay, jitter or loss (the packet is handed over directly)
+    ("x_m2s", F8), ("x_s2m", F8),  # position and velocity scale into the receiver's frame
+    ("f_m2s", F8), ("f_s2m", F8),  # force and yank scale into the receiver's frame
+    ("e_m2s", F8), ("e_s2m", F8),  # energy scale into the receiver's frame (port power ratio)
+    ("pp_m", F8), ("pp_s", F8),    # position-position: kappa/(1+kappa), 1/(1+kappa)
+    ("sqrt_2b", F8),       # sqrt(2 b) of the wave transform
+    ("a_acc", F8),         # four-channel: 1 - exp(-g_a T) of the acceleration estimate
 ], align=True)
 
 
@@ -166,9 +211,11 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
         else:
             rec[f.name] = v
     T = params.T_s
-    c, o = params.controller, params.observers
+    c, o, ch = params.controller, params.observers, params.channel
     d = rec["derived"]
-    d["sigma1"], d["sigma2"], d["sigma3"] = c.sigmas
+    ap, af = ch.position_scale, ch.force_scale
+    kappa = ap * af
+    d["sigma1"], d["sigma2"], d["sigma3"], d["sigma3_s"] = scaled_sigmas(c.k_es_n_Npm, c.k_em_n_Npm, kappa)
     d["w2"] = c.w2 if c.force_control == "PD" else 0.0
     d["dt"] = T / params.substeps
     d["a_v_master"] = math.exp(-params.master.velocity_cutoff_radps * T)
@@ -180,6 +227,15 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["a_target"] = 1.0 - math.exp(-T / params.operator.hand_target_tau_s)
     d["environment"] = ENVIRONMENTS.index(environment)
     d["operator"] = OPERATORS.index(operator)
+    d["delay_steps"] = steps(ch.delay_s, T)
+    d["jitter_steps"] = steps(ch.jitter_s, T)
+    d["ideal"] = int(d["delay_steps"] == 0 and d["jitter_steps"] == 0 and ch.loss == 0.0)
+    d["x_m2s"], d["x_s2m"] = ap, 1.0 / ap
+    d["f_m2s"], d["f_s2m"] = 1.0 / af, af
+    d["e_m2s"], d["e_s2m"] = ap / af, af / ap
+    d["pp_m"], d["pp_s"] = kappa / (1.0 + kappa), 1.0 / (1.0 + kappa)
+    d["sqrt_2b"] = math.sqrt(2.0 * ch.wave_impedance)
+    d["a_acc"] = 1.0 - math.exp(-ACCEL_CUTOFF_RADPS * T)
     flat = P.view(F8)
     assert np.all(np.isfinite(flat[_FLOAT_SLOTS_P])), "pack: non-finite parameter"
     return P

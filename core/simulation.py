@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .channel import prepare_link
 from .guard import FAULTS
 from .kernel import advance_scripted
 from .operators import OPERATORS
@@ -51,6 +52,7 @@ class Result:
     target: np.ndarray
     u_m: np.ndarray
     u_s: np.ndarray
+    channel_energy: np.ndarray
     scenario: str = ""
     force_control: str = ""
     fault: str = ""
@@ -199,6 +201,7 @@ class Simulation:
             ps.x = x
             ps.x_enc = encoder(x, pp.encoder_m)
         s.target_cmd = s.target = x_m0
+        prepare_link(s, self._params)
         self._last[:] = 0.0
         for c, v in (("x_m", x_m0), ("x_s", x_s0), ("target", x_m0)):
             self._last[CHANNELS.index(c)] = v
@@ -237,6 +240,7 @@ class Simulation:
                         f"{side}.x_min_m, {side}.x_max_m = [{plant.x_min_m!r}, {plant.x_max_m!r}]: the "
                         f"{side} {where} at {x:.4g} m, outside that travel")
         pack(new, self._scenario.environment, self._operator, self.P)
+        prepare_link(s, new, self._params)
         self._params = new
         self._script = _script(self._scenario, new)
         return new

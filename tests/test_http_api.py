@@ -6,6 +6,8 @@ import time
 import numpy as np
 import pytest
 
+import core
+
 
 def wait_for(pred, timeout=5.0):
     t = time.monotonic()
@@ -113,7 +115,8 @@ def test_recording_csv_and_json(server):
     r = c.get("/api/recording", params={"seconds": 0.2, "format": "csv"})
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/csv")
     rows = np.loadtxt(r.text.splitlines()[1:], delimiter=",")
-    assert rows.shape == (2000, 15) and np.all(np.diff(rows[:, 0]) == pytest.approx(1e-4))
+    assert rows.shape == (2000, len(core.CHANNELS))
+    assert np.all(np.diff(rows[:, 0]) == pytest.approx(1e-4))
     j = c.get("/api/recording", params={"seconds": 0.1, "format": "json"}).json()
     assert j["samples"] == 1000 and len(j["data"]["x_s"]) == 1000
     assert all(math.isfinite(v) for v in j["data"]["f_s"])

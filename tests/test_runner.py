@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import core
 from app.runner import Runner
 
 
@@ -107,7 +108,7 @@ def test_recording_holds_the_last_samples_in_order():
         clock.t += 0.005
         r.tick()
     rec = r.recording(0.5)
-    assert rec.shape == (15, 5000)
+    assert rec.shape == (len(core.CHANNELS), 5000)
     assert np.all(np.diff(rec[0]) == pytest.approx(1e-4))
     assert rec[0, -1] == pytest.approx(r.sim.t - 1e-4)
 

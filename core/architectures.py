@@ -1,0 +1,101 @@
+"""Bilateral control architectures: what each side commands from its own signals and the
+other side's, as the channel delivered them (core.channel).
+
+Every law is written in the frame of the side that computes it. The channel's scaling
+turns the other side's signals into that frame: the slave reads the master's position,
+velocity (and acceleration) times alpha_p = ``position_scale`` and its force and yank
+divided by alpha_f = ``force_scale``; the master reads the slave's position, velocity
+divided by alpha_p and its force and yank times alpha_f. So the slave follows alpha_p x_m
+and the operator feels alpha_f times the slave's force. Primes below mark received,
+scaled signals; e_p = x_m - x_s' at the master and x_m' - x_s at the slave, likewise
+e_v; e_f = f_m + f_s' and f_m' + f_s, e_y likewise. m_n, b_n: each side's nominal mass
+and viscous friction; kappa = alpha_p alpha_f.
+
+Each law gives a command c [N] per side and whether the side adds its DOB's
+disturbance estimate (eq. 8): u = c + f_dis_hat (acceleration-controlled, c = m_n a_des)
+or u = c (force-controlled). With no delay and ideal sensing all four are transparent
+in free motion and in contact in the static sense; they differ in dynamics and in what
+delay does to them.
+
+``acceleration`` (default; the paper, eqs. 31-33, P force control is w2 = 0): both sides
+acceleration-controlled,
+
+    a_m = -sigma1 (w1 e_v + y1 e_p) - sigma3 (w2 e_y + y2 e_f)
+    a_s = +sigma2 (w1 e_v + y1 e_p) - sigma3_s (w2 e_y + y2 e_f)
+
+(sigmas: core.controller.scaled_sigmas; kappa = 1 gives eqs. 32-33).
+
+``position-position``: PD on the position error at each side, no force sensing, no DOB
+(a DOB would reject the operator's own push):
+
+    c_m = -kappa/(1+kappa) m_n (y1 e_p + w1 e_v),   c_s = 1/(1+kappa) m_n (y1 e_p + w1 e_v)
+
+so with equal masses e_p obeys eq. (27) in free motion, and in static contact the
+operator feels alpha_f times the environment's force through the coupling spring.
+
+``force-position``: the slave is a position servo on the master's position (DOB on,
+a_s = y1 e_p + w1 e_v: eq. 27 for the tracking error), the master a force display of
+the slave's RFOB force (no DOB): c_m = -f_s'.
+
+``four-channel``: Lawrence's four-channel scheme (D. A. Lawrence, "Stability and
+transparency in bilateral teleoperation", IEEE T-RA 9(5), 1993), force-controlled on
+both sides, with the plant impedances Z_m = m_n,m s + b_n,m, Z_s = m_n,s s + b_n,s
+(velocity to force), local PD controllers C_m = C_s = m_n (w1 + y1/s) and the gains of
+ideal transparency C_1 = Z_s + C_s, C_2 = 1, C_3 = 1, C_4 = -(Z_m + C_m):
+
+    c_m = -C_m (v_m) - C_4 (v_s') - C_2 F_e' = -m_n,m (y1 e_p + w1 e_v) + m_n,m a_s' + b_n,m v_s' - f_s'
+    c_s = -C_s (v_s) + C_1 (v_m') + C_3 F_h' = +m_n,s (y1 e_p + w1 e_v) + m_n,s a_m' + b_n,s v_m' - f_m'
+
+(F_h = -f_m, F_e = f_s). With exact accelerations, no delay and nominal plants, the
+master's and slave's equations give (Z_m + C_m + Z_s + C_s) e_v = 0 and F_h = alpha_f F_e:
+both velocity and force are transmitted exactly (the hybrid matrix of ideal
+transparency, Lawrence's eq. 21); e_p obeys eq. (27). The other side's acceleration a'
+is each side's difference of the received velocity through a first-order lag at the
+DOB's cut-off g_dis: above it the devices' own mass is felt again, which is also what
+keeps the common mode (the devices moving together) well posed.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from .controller import desired_accelerations
+
+ARCHITECTURES = ("acceleration", "position-position", "force-position", "four-channel")
+ACCELERATION, POSITION_POSITION, FORCE_POSITION, FOUR_CHANNEL = range(len(ARCHITECTURES))
+# the architectures whose channel can carry wave variables (velocity forward, force back)
+WAVE_ARCHITECTURES = ("position-position", "force-position")
+ACCEL_CUTOFF_RADPS = 30.0  # four-channel: cut-off of the other side's acceleration estimate
+
+
+@njit(cache=True, inline="always")
+def acceleration_master(e_p, e_v, e_f, e_y, c, d, m_n):
+    """c_m = m_n a_m, eq. (32) with the scaled sigmas."""
+    return m_n * desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
+                                       d.sigma1, d.sigma2, d.sigma3)[0]
+
+
+@njit(cache=True, inline="always")
+def acceleration_slave(e_p, e_v, e_f, e_y, c, d, m_n):
+    """c_s = m_n a_s, eq. (33) with the scaled sigmas."""
+    return m_n * desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
+                                       d.sigma1, d.sigma2, d.sigma3_s)[1]
+
+
+@njit(cache=True, inline="always")
+def position_pd(e_p, e_v, c, m_n):
+    """m_n (y1 e_p + w1 e_v): the position channel's force [N] on a mass m_n (eq. 27)."""
+    return m_n * (c.y1 * e_p + c.w1 * e_v)
+
+
+@njit(cache=True, inline="always")
+def wave_pd_force(x_sd, x_s, u_w, v_s, k, dmp, b, sqrt_2b):
+    """The slave servo force of position-position in wave mode, F_s = k (x_sd - x_s) +
+    dmp (v_sd - v_s) with v_sd = (sqrt(2b) u_w - F_s)/b (core.passivity), solved for F_s."""
+    return (k * (x_sd - x_s) + dmp * (sqrt_2b * u_w / b - v_s)) / (1.0 + dmp / b)
+
+
+@njit(cache=True, inline="always")
+def lag_derivative(est, v_prev, v_now, inv_T, one_minus_a):
+    """The derivative of a sampled velocity through a first-order lag: new estimate."""
+    return est + one_minus_a * ((v_now - v_prev) * inv_T - est)

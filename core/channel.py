@@ -1,0 +1,172 @@
+"""The communication channel between the master side and the slave side.
+
+Every control period each side sends one packet of its own signals (``COLUMNS``:
+position, velocity, force, an extra signal the architecture needs, and the energy the
+passivity observer saw entering at its port). The channel delivers it to the other side
+after a one-way delay, the same in both directions:
+
+    arrival(k) = max(arrival(k-1), k + D + J_k),     D = round(delay_s / T_s),
+                 J_k uniform in {0, ..., round(jitter_s / T_s)}
+
+so jitter is a random extra delay that never reorders packets (a later packet waits for
+the one before it), and a packet is lost with probability ``loss``. In period n the
+receiver takes every packet whose arrival is <= n, in order; it holds the newest one
+delivered (``rx_*``), which is what its controller uses. A lost packet delivers nothing:
+the receiver holds the last value it had. With D = 0, no jitter and no loss the packet
+sent in period n is received in period n, which is the delay-free loop.
+
+The packets in flight live in a ring buffer of ``N_SLOTS`` packets inside the state
+record (core.records.LINK_DIR), preallocated, so the kernel allocates nothing. At most
+D + J_max + 1 packets are in flight, hence the rule D + J_max <= N_SLOTS - 1 =
+``CAPACITY_STEPS`` control periods (0.55 s at 10 kHz: a 0.5 s delay plus 50 ms of
+jitter), checked by core.params.SimParams.
+
+Random numbers (jitter, loss) come from a splitmix64 generator (Steele, Lea and Flood
+2014) whose 64-bit state is a field of the state record: a snapshot, a replay or a
+sweep repeats bit for bit, and numba's global ``np.random`` is never used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+# one packet: (position [m], velocity [m/s], force [N], extra, input energy [J]); "extra"
+# is the yank [N/s] for the acceleration architecture, the wave variable [sqrt(W)] in
+# wave mode (core.passivity), unused otherwise
+COLUMNS = ("x", "v", "f", "aux", "energy")
+X, V, F, AUX, E = range(len(COLUMNS))
+N_COLS = len(COLUMNS)
+CAPACITY_STEPS = 5500  # delay + jitter, in control periods
+N_SLOTS = CAPACITY_STEPS + 1
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+_M1 = np.uint64(0xBF58476D1CE4E5B9)
+_M2 = np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+_INV_2_53 = 1.0 / 9007199254740992.0
+
+
+@njit(cache=True, inline="always")
+def _mix(z):
+    """splitmix64's output function (a bijection of 64-bit words)."""
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+@njit(cache=True, inline="always")
+def uniform(lk):
+    """Next number of the generator whose state is ``lk.rng``, uniform in [0, 1)."""
+    lk.rng += _GOLDEN
+    return np.float64(_mix(lk.rng) >> _S11) * _INV_2_53
+
+
+def seed_state(seed: int) -> np.uint64:
+    """The generator's state after a reset with ``seed`` (any integer >= 0)."""
+    return np.uint64(int(seed) % (1 << 64))
+
+
+@njit(cache=True, inline="always")
+def _hold(d, slot):
+    d.rx_x = d.ring[slot, X]
+    d.rx_v = d.ring[slot, V]
+    d.rx_f = d.ring[slot, F]
+    d.rx_aux = d.ring[slot, AUX]
+    d.rx_e = d.ring[slot, E]
+
+
+@njit(cache=True, inline="always")
+def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
+    """Send this period's packet (x, v, f, aux, e) into direction ``d`` (a LINK_DIR record)
+    and deliver, into ``d.rx_*``, every packet that has arrived by period k.
+
+    ``delay``, ``jitter``: D and J_max in control periods; ``loss``: probability;
+    ``ideal``: D = J_max = 0 and no loss, where the packet is handed over directly (the
+    ring is not touched, the counters are kept so a later change of delay starts from
+    an empty channel). ``lk`` holds the random generator."""
+    if ideal:
+        d.rx_x = x
+        d.rx_v = v
+        d.rx_f = f
+        d.rx_aux = aux
+        d.rx_e = e
+        d.sent += 1
+        d.next = d.sent
+        d.last_arrival = k
+        return
+    # send
+    a = k + delay
+    if jitter > 0:
+        a += int(uniform(lk) * (jitter + 1))
+    if a < d.last_arrival:
+        a = d.last_arrival  # order-preserving: never overtake the packet before
+    lost = loss > 0.0 and uniform(lk) < loss
+    slot = d.sent % N_SLOTS
+    d.ring[slot, X] = x
+    d.ring[slot, V] = v
+    d.ring[slot, F] = f
+    d.ring[slot, AUX] = aux
+    d.ring[slot, E] = e
+    d.arrival[slot] = -1 - a if lost else a  # a lost packet keeps its place, carries nothing
+    d.last_arrival = a
+    d.sent += 1
+    # receive
+    while d.next < d.sent:
+        slot = d.next % N_SLOTS
+        code = d.arrival[slot]
+        if (code if code >= 0 else -1 - code) > k:
+            break
+        if code >= 0:
+            _hold(d, slot)
+        d.next += 1
+
+
+def steps(seconds: float, T_s: float) -> int:
+    """A duration in whole control periods (the channel's unit)."""
+    return int(round(seconds / T_s))
+
+
+def in_flight(d) -> int:
+    """Packets sent and not yet delivered (or dropped) in one direction."""
+    return int(d.sent - d.next)
+
+
+def prepare_link(s, params, old=None) -> None:
+    """Set the link's states of state record ``s`` for ``params`` so nothing jumps.
+
+    After a reset (``old`` None; the record zeroed): the generator seeded, each side
+    holding the other's start position. On a live change from ``old``: switching the
+    TDPA on starts its energies from zero (in flight too: packets sent before carry no
+    energy); switching wave mode on (or its architecture) starts the waves at rest
+    (core.passivity.wave_rest) and the slave's command where the slave is; the
+    four-channel's acceleration estimates start at zero from the velocities held now.
+    Delay, jitter and loss need nothing: packets in flight keep their arrival."""
+    from .passivity import wave_rest
+
+    lk = s.link
+    ch = params.channel
+    if old is None:
+        lk.rng = seed_state(ch.seed)
+        lk.m2s.rx_x = s.master.x_enc
+        lk.s2m.rx_x = s.slave.x_enc
+    oc = None if old is None else old.channel
+    if oc is not None and ch.passivity == "tdpa" and oc.passivity != "tdpa":
+        lk.e_in_m = lk.e_out_m = lk.e_in_s = lk.e_out_s = 0.0
+        for d in (lk.m2s, lk.s2m):
+            d.ring[:, E] = 0.0
+            d.rx_e = 0.0
+    wave_was = oc is not None and oc.passivity == "wave" and oc.architecture == ch.architecture
+    if ch.passivity == "wave" and not wave_was:
+        w = wave_rest(float(s.master.v_est), ch.wave_impedance)
+        lk.wave_m = lk.wave_s = w
+        for d in (lk.m2s, lk.s2m):
+            d.ring[:, AUX] = w
+            d.rx_aux = w
+        lk.x_sd = s.slave.x_enc
+    if ch.architecture == "four-channel":
+        if oc is None or oc.architecture != "four-channel":
+            lk.acc_m = lk.acc_s = 0.0
+        # the velocity each side last read, in its own frame, so the estimate has no kick
+        lk.vprev_m = lk.s2m.rx_v / ch.position_scale
+        lk.vprev_s = lk.m2s.rx_v * ch.position_scale

@@ -1,0 +1,119 @@
+"""Passivity of the teleoperator across a delayed channel: the time-domain passivity
+observer and controller (``tdpa``) and wave variables (``wave``).
+
+**Ports and energies (every mode).** The teleoperator (both devices, their controllers
+and the channel) is a two-port between the operator and the environment. Its power
+inputs, from the RFOB forces (eq. 9, + against +x) and the velocity estimates, are
+
+    P_m = -f_m v_m     (the operator's force on the master is -f_m)
+    P_s = -f_s v_s     (the environment's force on the slave is -f_s)
+
+and each side integrates its input and output energy separately (Ryu, Artigas and
+Preusche 2010's network form of the time-domain passivity approach):
+
+    E_in,i[n]  = T sum_k max(P_i[k], 0),   E_out,i[n] = T sum_k max(-P_i[k], 0).
+
+Each side sends its E_in through the channel with its packets (delayed, jittered and
+lost like them: a held energy is an old, smaller one, so the check stays conservative).
+The passivity observer of each side compares what it gave out with what the other side
+has been seen to take in:
+
+    W_m[n] = E_in,s[n - D] - E_out,m[n],    W_s[n] = E_in,m[n - D] - E_out,s[n]     [J]
+
+W_m, W_s >= 0 for all n implies E_in,m + E_in,s - E_out,m - E_out,s >= 0: the two-port
+has generated no energy. ``channel_energy`` (a recorded channel) is W_m + W_s. With
+scaling, energy crossing from the master counts position_scale / force_scale times at
+the slave (the ratio of the two ports' powers under ideal tracking), and the inverse back.
+
+**tdpa** (Hannaford and Ryu 2002, "Time-domain passivity control of haptic interfaces",
+IEEE T-RA 18(1); Ryu, Artigas and Preusche 2010, "A passivity-based controller for
+bilateral teleoperation with time-varying delay", Control Eng. Practice 18(6)): when a
+side's observer is negative, a variable damper on that side's device dissipates it,
+
+    c_i <- c_i - alpha_i v_i,   alpha_i = -W_i / (T v_i^2)   while P_i < 0,
+
+the damping that would dissipate the deficit within one period, its force alpha_i v_i
+limited to the actuator's force limit. It acts only while the port gives energy out:
+energy flowing in is never resisted. The observer measures the physical ports, so the
+damper reaches it through the device's motion a period or two later: W can dip below
+zero by what flows out meanwhile; :data:`TOLERANCE_J` is the bound the tests hold it to.
+
+**wave** (Niemeyer and Slotine 1991, "Stable adaptive teleoperation", IEEE J. Oceanic
+Eng. 16(1); 2004, "Telemanipulation with time delays", IJRR 23(9)): for the architectures
+that send a velocity forward and return a force (``position-position``,
+``force-position``), the channel carries the waves instead, with wave impedance b:
+
+    master:  F_m = b v_m - sqrt(2b) v_w,     u_w = sqrt(2b) v_m - v_w   (sent)
+    slave:   v_sd = (sqrt(2b) u_w - F_s)/b,  v_w = u_w - sqrt(2/b) F_s   (sent)
+
+where v_w, u_w are the waves received. The master displays -F_m; the slave tracks the
+position x_sd = integral of v_sd with its local servo, and F_s is the force it returns
+(its servo force for position-position, its RFOB force for force-position). Then
+F_m v_m - F_s v_sd = (u_w^2 - v_w^2)/2 at each end, and the channel stores, never
+creates, energy for any constant delay. Each side's wave is computed after it has heard
+the other, so it leaves one period later: wave mode adds one control period each way.
+Position drift: x_sd integrates velocity waves, so x_s need not return to x_m (waves in
+flight, force, losses): shown, not corrected.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+PASSIVITY_MODES = ("off", "tdpa", "wave")
+OFF, TDPA, WAVE = range(len(PASSIVITY_MODES))
+TOLERANCE_J = 1e-3  # the most the observers may read below zero (tests hold them to it)
+
+
+@njit(cache=True, inline="always")
+def device_energy(v, x, pp):
+    """What a device itself stores [J]: its kinetic energy at the velocity estimate v and,
+    past an end stop at the encoder reading x, the stop's spring energy."""
+    h = 0.5 * pp.mass_n_kg * v * v
+    pen = x - pp.x_max_m if x > pp.x_max_m else (pp.x_min_m - x if x < pp.x_min_m else 0.0)
+    return h + 0.5 * pp.stop_stiffness_Npm * pen * pen
+
+
+@njit(cache=True, inline="always")
+def port_energy(e_in, e_out, dE):
+    """(E_in, E_out) after an energy dE [J] entered the port (out if negative)."""
+    if dE > 0.0:
+        return e_in + dE, e_out
+    return e_in, e_out - dE
+
+
+@njit(cache=True, inline="always")
+def damper(c, v, W, power, T, f_max):
+    """The TDPA controller: command c [N] with the damping force alpha v that dissipates
+    the observed deficit -W [J] in one period at velocity v, alpha = -W/(T v^2), at most
+    f_max in magnitude (the actuator's limit), while the port gives energy out
+    (power < 0); c if W >= 0 or energy flows in."""
+    if W >= 0.0 or power >= 0.0 or v == 0.0:
+        return c
+    f = -W / (T * v)  # alpha v
+    if f > f_max:
+        f = f_max
+    elif f < -f_max:
+        f = -f_max
+    return c - f
+
+
+@njit(cache=True, inline="always")
+def wave_master(v_m, v_w, b, sqrt_2b):
+    """(F_m, u_w): the force the master displays against v_m and the wave it sends."""
+    return b * v_m - sqrt_2b * v_w, sqrt_2b * v_m - v_w
+
+
+@njit(cache=True, inline="always")
+def wave_slave(u_w, f_s, b, sqrt_2b):
+    """(v_sd, v_w): the velocity command decoded at the slave and the wave it returns,
+    for a returned force f_s."""
+    return (sqrt_2b * u_w - f_s) / b, u_w - sqrt_2b / b * f_s
+
+
+def wave_rest(v: float, b: float) -> float:
+    """Both waves of a channel at rest with the master at velocity v and no force:
+    u_w = v_w = sqrt(b/2) v (F_m = 0, v_sd = v): where switching wave mode on starts."""
+    return math.sqrt(0.5 * b) * v
