@@ -46,13 +46,30 @@ ideal transparency C_1 = Z_s + C_s, C_2 = 1, C_3 = 1, C_4 = -(Z_m + C_m):
     c_m = -C_m (v_m) - C_4 (v_s') - C_2 F_e' = -m_n,m (y1 e_p + w1 e_v) + m_n,m a_s' + b_n,m v_s' - f_s'
     c_s = -C_s (v_s) + C_1 (v_m') + C_3 F_h' = +m_n,s (y1 e_p + w1 e_v) + m_n,s a_m' + b_n,s v_m' - f_m'
 
-(F_h = -f_m, F_e = f_s). With exact accelerations, no delay and nominal plants, the
-master's and slave's equations give (Z_m + C_m + Z_s + C_s) e_v = 0 and F_h = alpha_f F_e:
-both velocity and force are transmitted exactly (the hybrid matrix of ideal
-transparency, Lawrence's eq. 21); e_p obeys eq. (27). The other side's acceleration a'
-is each side's difference of the received velocity through a first-order lag at the
-DOB's cut-off g_dis: above it the devices' own mass is felt again, which is also what
-keeps the common mode (the devices moving together) well posed.
+(F_h = -f_m, F_e = f_s), except that each side feeds back part of its own force estimate
+and receives the rest of the other's: c_m carries kappa/(1+kappa) f_m - 1/(1+kappa) f_s'
+and c_s carries 1/(1+kappa) f_s - kappa/(1+kappa) f_m' instead of -f_s' and -f_m' (halves
+without scaling). That is Hashtrudi-Zaad and Salcudean's local force feedback
+(C_6 = -kappa/(1+kappa), C_5 = -1/(1+kappa), C_2 = 1 + C_6, C_3 = 1 + C_5: "Transparency in
+time-delayed systems and the effect of local force feedback for transparent
+teleoperation", IEEE T-RA 18(1), 2002), which keeps ideal transparency; this split is
+the one that makes the lags of the two RFOBs cancel in the devices' common motion and,
+with scaling (kappa != 1), keeps the forces out of the position error. Lawrence's
+C_2 = C_3 = 1 counts each force twice in the common motion (once physically, once
+through the channel) and leaks them into the position error when scaled: with
+position_scale = force_scale = 2 it rings against the steel wall without delay (tests).
+
+With exact accelerations, no delay and nominal plants the two equations give
+(Z_m + C_m + Z_s + C_s) e_v = 0 and F_h = alpha_f F_e: velocity and force are
+transmitted exactly (ideal transparency, Lawrence's hybrid matrix); e_p obeys eq. (27).
+The other side's acceleration a' is each side's difference of the received velocity
+through a first-order lag of cut-off g_a. The common motion then obeys
+m_n (1 + kappa) s/(s + g_a) s x = F_h - alpha_f F_e: below g_a the devices' mass is
+hidden, above it felt. Against a spring k and an operator of damping D that is
+m_n (1+kappa) s^3 + D s^2 + (k + g_a D) s + g_a k = 0, stable (Routh) for any stiffness
+only if g_a < D / (m_n (1 + kappa)); g_a = 18 N s/m / (m_n (1 + kappa))
+(``ACCEL_DAMPING_NSPM``; 30 rad/s for 0.3 kg unscaled) keeps it so for the hand's
+20 N s/m. That is Lawrence's trade: transparency up to g_a, stability above.
 """
 
 from __future__ import annotations
@@ -63,9 +80,13 @@ from .controller import desired_accelerations
 
 ARCHITECTURES = ("acceleration", "position-position", "force-position", "four-channel")
 ACCELERATION, POSITION_POSITION, FORCE_POSITION, FOUR_CHANNEL = range(len(ARCHITECTURES))
-# the architectures whose channel can carry wave variables (velocity forward, force back)
-WAVE_ARCHITECTURES = ("position-position", "force-position")
-ACCEL_CUTOFF_RADPS = 30.0  # four-channel: cut-off of the other side's acceleration estimate
+# the architectures whose channel can carry wave variables: velocity forward, and back a
+# force that depends on it (the slave servo's). force-position returns a sensed force the
+# velocity command does not move: its waves would reflect at both ends without loss.
+WAVE_ARCHITECTURES = ("position-position",)
+# four-channel: the acceleration estimate's cut-off is g_a = this / (m_n (1 + kappa)) (see
+# the module docstring): 30 rad/s for the 0.3 kg devices unscaled
+ACCEL_DAMPING_NSPM = 18.0
 
 
 @njit(cache=True, inline="always")

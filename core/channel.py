@@ -5,13 +5,14 @@ position, velocity, force, an extra signal the architecture needs, and the energ
 passivity observer saw entering at its port). The channel delivers it to the other side
 after a one-way delay, the same in both directions:
 
-    arrival(k) = max(arrival(k-1), k + D + J_k),     D = round(delay_s / T_s),
+    arrival(k) = k + D + J_k,     D = round(delay_s / T_s),
                  J_k uniform in {0, ..., round(jitter_s / T_s)}
 
-so jitter is a random extra delay that never reorders packets (a later packet waits for
-the one before it), and a packet is lost with probability ``loss``. In period n the
-receiver takes every packet whose arrival is <= n, in order; it holds the newest one
-delivered (``rx_*``), which is what its controller uses. A lost packet delivers nothing:
+and a packet is lost with probability ``loss``. In period n the receiver takes packets
+in the order they were sent, as long as the next one has arrived (arrival <= n); it
+holds the newest one delivered (``rx_*``), which is what its controller uses. So jitter
+is a random extra delay that never reorders packets: one that arrives early waits for
+the one before it, as on an ordered link. A lost packet delivers nothing:
 the receiver holds the last value it had. With D = 0, no jitter and no loss the packet
 sent in period n is received in period n, which is the delay-free loop.
 
@@ -93,14 +94,11 @@ def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
         d.rx_e = e
         d.sent += 1
         d.next = d.sent
-        d.last_arrival = k
         return
     # send
     a = k + delay
     if jitter > 0:
         a += int(uniform(lk) * (jitter + 1))
-    if a < d.last_arrival:
-        a = d.last_arrival  # order-preserving: never overtake the packet before
     lost = loss > 0.0 and uniform(lk) < loss
     slot = d.sent % N_SLOTS
     d.ring[slot, X] = x
@@ -109,9 +107,8 @@ def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
     d.ring[slot, AUX] = aux
     d.ring[slot, E] = e
     d.arrival[slot] = -1 - a if lost else a  # a lost packet keeps its place, carries nothing
-    d.last_arrival = a
     d.sent += 1
-    # receive
+    # receive, in order: a packet that has not arrived holds back the ones behind it
     while d.next < d.sent:
         slot = d.next % N_SLOTS
         code = d.arrival[slot]

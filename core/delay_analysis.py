@@ -57,19 +57,22 @@ _ARCH_MEMORY = {"four-channel": ("link.acc_m", "link.vprev_m", "link.acc_s", "li
 
 # -- lag ------------------------------------------------------------------------------------
 def velocity_lag(t, v_m, v_s, max_lag_s: float) -> float:
-    """Lag [s] of v_s behind v_m: the argmax of their cross-correlation over lags in
-    [0, max_lag_s], refined by a parabola through the peak and its neighbours."""
+    """Lag [s] of v_s behind v_m (negative: v_s leads): the argmax of their
+    cross-correlation over lags in [-max_lag_s, max_lag_s], refined by a parabola through
+    the peak and its neighbours."""
     t = np.asarray(t, float)
     T = float(t[1] - t[0])
     a = np.asarray(v_m, float) - np.mean(v_m)
     b = np.asarray(v_s, float) - np.mean(v_s)
     n = len(a)
     kmax = min(n - 2, int(math.ceil(max_lag_s / T)) + 1)
-    c = np.array([np.dot(a[: n - k], b[k:]) for k in range(kmax + 1)])
-    k = int(np.argmax(c))
-    if 0 < k < kmax:
-        den = c[k - 1] - 2.0 * c[k] + c[k + 1]
-        k = k + (0.5 * (c[k - 1] - c[k + 1]) / den if den != 0.0 else 0.0)
+    lags = np.arange(-kmax, kmax + 1)
+    c = np.array([np.dot(a[: n - k], b[k:]) if k >= 0 else np.dot(a[-k:], b[: n + k]) for k in lags])
+    i = int(np.argmax(c))
+    k = float(lags[i])
+    if 0 < i < len(c) - 1:
+        den = c[i - 1] - 2.0 * c[i] + c[i + 1]
+        k += 0.5 * (c[i - 1] - c[i + 1]) / den if den != 0.0 else 0.0
     return float(k * T)
 
 

@@ -45,7 +45,7 @@ from .filters import EULER_LP, yank_step
 from .guard import NONE, plant_fault
 from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
-from .passivity import TDPA, WAVE, damper, device_energy, port_energy, wave_master, wave_slave
+from .passivity import TDPA, WAVE, device_energy, limit, port_energy, wave_master, wave_slave
 from .plant import acceleration, actuate, motor_force, sense
 
 
@@ -100,15 +100,14 @@ def bilateral(s, p, T, inv_T):
         f_wm, lk.wave_m = wave_master(m.v_est, rm.rx_aux, b, d.sqrt_2b)
         c_m = -f_wm
         u_w = rs.rx_aux
-        if arch == FORCE_POSITION:
-            v_sd, lk.wave_s = wave_slave(u_w, sl.f, b, d.sqrt_2b)
-            c_s = position_pd(lk.x_sd - sl.x_enc, v_sd - sl.v_est, c, mn_s)
-            dob_s = True
-        else:  # position-position: the slave's servo force goes back
-            kp, kd = d.pp_s * mn_s * c.y1, d.pp_s * mn_s * c.w1
-            c_s = wave_pd_force(lk.x_sd, sl.x_enc, u_w, sl.v_est, kp, kd, b, d.sqrt_2b)
-            v_sd, lk.wave_s = wave_slave(u_w, c_s, b, d.sqrt_2b)
+        # position-position (core.params allows no other): the slave's servo force goes back
+        kp, kd = d.pp_s * mn_s * c.y1, d.pp_s * mn_s * c.w1
+        f_ws = wave_pd_force(lk.x_sd, sl.x_enc, u_w, sl.v_est, kp, kd, b, d.sqrt_2b)
+        v_sd, lk.wave_s = wave_slave(u_w, f_ws, b, d.sqrt_2b)
+        c_s = f_ws
         lk.x_sd += T * v_sd
+        # the wave channel's own energy: power in at the master minus out at the slave
+        lk.e_wave += T * (f_wm * m.v_est - f_ws * v_sd)
     elif arch == ACCELERATION:
         c_m = acceleration_master(m.x_enc - x_s, m.v_est - v_s, m.f + f_s, m.yank + y_s, c, d, mn_m)
         c_s = acceleration_slave(x_m - sl.x_enc, v_m - sl.v_est, f_m + sl.f, y_m + sl.yank, c, d, mn_s)
@@ -123,15 +122,21 @@ def bilateral(s, p, T, inv_T):
         lk.acc_s = lag_derivative(lk.acc_s, lk.vprev_s, v_m, inv_T, d.a_acc)
         lk.vprev_s = v_m
         c_m = (-position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m) + mn_m * lk.acc_m
-               + p.master.viscous_n_Nspm * v_s + 0.5 * (m.f - f_s))
+               + p.master.viscous_n_Nspm * v_s + d.pp_m * m.f - d.pp_s * f_s)
         c_s = (position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s) + mn_s * lk.acc_s
-               + p.slave.viscous_n_Nspm * v_m + 0.5 * (sl.f - f_m))
+               + p.slave.viscous_n_Nspm * v_m + d.pp_s * sl.f - d.pp_m * f_m)
     else:  # position-position
         c_m = -d.pp_m * position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m)
         c_s = d.pp_s * position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
     if pas == TDPA:
-        c_m = damper(c_m, m.v_est, lk.po_m, p_m, T, p.master.force_limit_N)
-        c_s = damper(c_s, sl.v_est, lk.po_s, p_s, T, p.slave.force_limit_N)
+        stop_m = -mn_m * m.v_est * inv_T
+        if not dob_m:
+            stop_m += m.f + p.master.viscous_n_Nspm * m.v_est
+        stop_s = -mn_s * sl.v_est * inv_T
+        if not dob_s:
+            stop_s += sl.f + p.slave.viscous_n_Nspm * sl.v_est
+        c_m = limit(c_m, stop_m, m.f, lk.po_m)
+        c_s = limit(c_s, stop_s, sl.f, lk.po_s)
     u_m = c_m + m.f_dis if dob_m else c_m
     u_s = c_s + sl.f_dis if dob_s else c_s
     return u_m, u_s
@@ -203,7 +208,8 @@ def control_period(s, p, o):
     o.nail_depth = depth
     o.target = x_t
     o.u_m, o.u_s = m.u, sl.u
-    o.channel_energy = s.link.po_m + s.link.po_s
+    lk = s.link
+    o.channel_energy = lk.po_m if lk.po_m < lk.po_s else lk.po_s
     # 6: divergence guard
     fault = plant_fault(m, p.master)
     if fault == NONE:

@@ -306,8 +306,9 @@ class ChannelParams(_Rules):
     architecture: "acceleration" (the paper, eqs. 31-33), "position-position",
     "force-position", "four-channel" (Lawrence 1993); see core.architectures.
     passivity: "off", "tdpa" (passivity observer and variable damper) or "wave" (wave
-    variables, for position-position and force-position only); wave_impedance: the wave
-    impedance b [N s/m] (20: between the devices' 1 N s/m and the hand's 20 N s/m).
+    variables, for position-position only, see core.passivity); wave_impedance: the wave
+    impedance b [N s/m] (20: the hand's damping, between the devices' 1 N s/m and the
+    slave servo's 30 N s/m).
     position_scale, force_scale: the slave follows position_scale x_m; the operator feels
     force_scale times the slave's force (core.controller says how eqs. 31-33 change).
     Wave mode needs both scales 1 (a scaled wave channel is not passive).

@@ -8,8 +8,10 @@ inputs, from the RFOB forces (eq. 9, + against +x) and the velocity estimates, a
     P_m = -f_m v_m     (the operator's force on the master is -f_m)
     P_s = -f_s v_s     (the environment's force on the slave is -f_s)
 
-and each side integrates its input and output energy separately (Ryu, Artigas and
-Preusche 2010's network form of the time-domain passivity approach):
+less what the device itself stores (its kinetic energy and an end stop's spring,
+:func:`device_energy`: a device giving back what the operator put into it is no
+generation), and each side integrates its input and output energy separately (Ryu,
+Artigas and Preusche 2010's network form of the time-domain passivity approach):
 
     E_in,i[n]  = T sum_k max(P_i[k], 0),   E_out,i[n] = T sum_k max(-P_i[k], 0).
 
@@ -21,36 +23,47 @@ has been seen to take in:
     W_m[n] = E_in,s[n - D] - E_out,m[n],    W_s[n] = E_in,m[n - D] - E_out,s[n]     [J]
 
 W_m, W_s >= 0 for all n implies E_in,m + E_in,s - E_out,m - E_out,s >= 0: the two-port
-has generated no energy. ``channel_energy`` (a recorded channel) is W_m + W_s. With
+has generated no energy. ``channel_energy`` (a recorded channel) is min(W_m, W_s), the
+binding one (a sum would let one side's surplus hide the other's deficit). With
 scaling, energy crossing from the master counts position_scale / force_scale times at
 the slave (the ratio of the two ports' powers under ideal tracking), and the inverse back.
 
 **tdpa** (Hannaford and Ryu 2002, "Time-domain passivity control of haptic interfaces",
 IEEE T-RA 18(1); Ryu, Artigas and Preusche 2010, "A passivity-based controller for
-bilateral teleoperation with time-varying delay", Control Eng. Practice 18(6)): when a
-side's observer is negative, a variable damper on that side's device dissipates it,
+bilateral teleoperation with time-varying delay", Control Eng. Practice 18(6)): while a
+side's observer is negative, a variable damper on that side's device takes out what
+would flow out: its gain is, each period, the one that stops the device's motion
+against its external force within the period (:func:`limit`): the command is bounded
+by c_stop, with
 
-    c_i <- c_i - alpha_i v_i,   alpha_i = -W_i / (T v_i^2)   while P_i < 0,
+    c_stop = -m_n v / T                       (acceleration-controlled: a_des = -v/T)
+    c_stop = -m_n v / T + f + b_n v           (force-controlled: m_n a = c - f - b_n v)
 
-the damping that would dissipate the deficit within one period, its force alpha_i v_i
-limited to the actuator's force limit. It acts only while the port gives energy out:
-energy flowing in is never resisted. The observer measures the physical ports, so the
-damper reaches it through the device's motion a period or two later: W can dip below
-zero by what flows out meanwhile; :data:`TOLERANCE_J` is the bound the tests hold it to.
+Motion with the external force (energy flowing in) is never resisted. This is Hannaford
+and Ryu's damper alpha = -W/(T v^2) at the largest gain a sampled loop can apply
+without reversing the motion (a damper that overshoots makes the device chatter, and
+each reversal leaks energy the observer never gets back). The observer measures the
+physical ports, so the limit reaches it through the device's motion a period later: W
+can dip below zero by about one period's outflow; :data:`TOLERANCE_J` is the bound the
+tests hold it to.
 
 **wave** (Niemeyer and Slotine 1991, "Stable adaptive teleoperation", IEEE J. Oceanic
-Eng. 16(1); 2004, "Telemanipulation with time delays", IJRR 23(9)): for the architectures
-that send a velocity forward and return a force (``position-position``,
-``force-position``), the channel carries the waves instead, with wave impedance b:
+Eng. 16(1); 2004, "Telemanipulation with time delays", IJRR 23(9)): for the architecture
+that sends a velocity forward and returns the force of the slave's servo
+(``position-position``), the channel carries the waves instead, with wave impedance b:
 
     master:  F_m = b v_m - sqrt(2b) v_w,     u_w = sqrt(2b) v_m - v_w   (sent)
     slave:   v_sd = (sqrt(2b) u_w - F_s)/b,  v_w = u_w - sqrt(2/b) F_s   (sent)
 
-where v_w, u_w are the waves received. The master displays -F_m; the slave tracks the
-position x_sd = integral of v_sd with its local servo, and F_s is the force it returns
-(its servo force for position-position, its RFOB force for force-position). Then
-F_m v_m - F_s v_sd = (u_w^2 - v_w^2)/2 at each end, and the channel stores, never
-creates, energy for any constant delay. Each side's wave is computed after it has heard
+where v_w, u_w are the waves received. The master displays -F_m; the slave's servo
+(position-position's slave PD) tracks x_sd = integral of v_sd and returns its force F_s,
+which depends on v_sd (its damping), so waves arriving at the slave are partly absorbed.
+(force-position would return its RFOB force, which v_sd does not move: a free end, where
+waves reflect without loss; core.params refuses that combination.) Then
+F_m v_m = (u_w^2 - v_w^2)/2 at the master and F_s v_sd the same of the slave's waves,
+so with u_w(slave) = u_w(master) D periods late and the converse the channel's energy
+sum T (F_m v_m - F_s v_sd) (``link.e_wave``) is T/2 times the squares of the waves in
+flight: >= 0 for any constant delay. Each side's wave is computed after it has heard
 the other, so it leaves one period later: wave mode adds one control period each way.
 Position drift: x_sd integrates velocity waves, so x_s need not return to x_m (waves in
 flight, force, losses): shown, not corrected.
@@ -64,7 +77,7 @@ from numba import njit
 
 PASSIVITY_MODES = ("off", "tdpa", "wave")
 OFF, TDPA, WAVE = range(len(PASSIVITY_MODES))
-TOLERANCE_J = 1e-3  # the most the observers may read below zero (tests hold them to it)
+TOLERANCE_J = 5e-3  # the most the observers may read below zero: ~2 ms of a 2 W outflow
 
 
 @njit(cache=True, inline="always")
@@ -85,19 +98,19 @@ def port_energy(e_in, e_out, dE):
 
 
 @njit(cache=True, inline="always")
-def damper(c, v, W, power, T, f_max):
-    """The TDPA controller: command c [N] with the damping force alpha v that dissipates
-    the observed deficit -W [J] in one period at velocity v, alpha = -W/(T v^2), at most
-    f_max in magnitude (the actuator's limit), while the port gives energy out
-    (power < 0); c if W >= 0 or energy flows in."""
-    if W >= 0.0 or power >= 0.0 or v == 0.0:
+def limit(c, c_stop, f, W):
+    """The TDPA controller on one side: command c [N] limited, while the observer W [J]
+    is negative, so that the device cannot move against its external force f (+ against
+    +x) in the next period: at most c_stop (the command that stops it within the period)
+    when f > 0, at least c_stop when f < 0. Motion with the external force (energy in)
+    is never resisted."""
+    if W >= 0.0:
         return c
-    f = -W / (T * v)  # alpha v
-    if f > f_max:
-        f = f_max
-    elif f < -f_max:
-        f = -f_max
-    return c - f
+    if f > 0.0 and c > c_stop:
+        return c_stop
+    if f < 0.0 and c < c_stop:
+        return c_stop
+    return c
 
 
 @njit(cache=True, inline="always")

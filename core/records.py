@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from .architectures import ACCEL_CUTOFF_RADPS
+from .architectures import ACCEL_DAMPING_NSPM
 from .channel import N_COLS, N_SLOTS, steps
 from .controller import scaled_sigmas
 from .environments import ENVIRONMENTS
@@ -59,7 +59,6 @@ PLANT_STATE = np.dtype([
 LINK_DIR = np.dtype([  # one direction of the channel (core.channel.transfer)
     ("sent", I8),          # packets sent: the number of the next one
     ("next", I8),          # the oldest packet not yet delivered (or dropped)
-    ("last_arrival", I8),  # arrival period of the newest packet sent (order-preserving jitter)
     ("rx_x", F8), ("rx_v", F8), ("rx_f", F8), ("rx_aux", F8), ("rx_e", F8),  # held: newest delivered
     ("ring", F8, (N_SLOTS, N_COLS)),  # packets in flight, columns core.channel.COLUMNS
     ("arrival", I8, (N_SLOTS,)),      # their arrival period; -1 - arrival if lost
@@ -73,6 +72,7 @@ LINK = np.dtype([
     ("h_m", F8), ("h_s", F8),         # what each device stored last period [J]
     ("wave_m", F8), ("wave_s", F8),   # the wave each side computed last (sent next period)
     ("x_sd", F8),          # wave mode: the slave's position command, the integral of v_sd [m]
+    ("e_wave", F8),        # wave mode: energy the wave channel has taken in, sum T (F_m v_m - F_s v_sd) [J]
     ("acc_m", F8), ("vprev_m", F8),  # four-channel: the master's estimate of the slave's
     ("acc_s", F8), ("vprev_s", F8),  # acceleration and the velocity it last received; the slave's
     ("s2m", LINK_DIR),     # slave -> master: what the master receives
@@ -111,8 +111,8 @@ CHANNEL_DOC: dict[str, str] = {
     "target": "operator hand target, after the hand's lag [m]",
     "u_m": "master motor force command k_n i_ref after saturation [N]",
     "u_s": "slave motor force command k_n i_ref after saturation [N]",
-    "channel_energy": "passivity observers W_m + W_s (core.passivity): energy the teleoperator "
-                      "has absorbed as the channel shows it; < 0: it generated energy [J]",
+    "channel_energy": "the lower of the two passivity observers min(W_m, W_s) (core.passivity): "
+                      "< 0, the teleoperator has given out at that port more than the other took in [J]",
 }
 CHANNELS: tuple[str, ...] = tuple(CHANNEL_DOC)
 SAMPLE = np.dtype([(c, F8) for c in CHANNELS], align=True)
@@ -235,7 +235,7 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["e_m2s"], d["e_s2m"] = ap / af, af / ap
     d["pp_m"], d["pp_s"] = kappa / (1.0 + kappa), 1.0 / (1.0 + kappa)
     d["sqrt_2b"] = math.sqrt(2.0 * ch.wave_impedance)
-    d["a_acc"] = 1.0 - math.exp(-ACCEL_CUTOFF_RADPS * T)
+    d["a_acc"] = 1.0 - math.exp(-ACCEL_DAMPING_NSPM / (params.master.mass_n_kg * (1.0 + kappa)) * T)
     flat = P.view(F8)
     assert np.all(np.isfinite(flat[_FLOAT_SLOTS_P])), "pack: non-finite parameter"
     return P
