@@ -390,3 +390,112 @@ def nonlinear_critical_delay(params, scenario, d_max: int = CAPACITY_STEPS,
         else:
             lo = mid
     return NonlinearDelay(lo, hi, noise, runs)
+
+
+# -- the summaries `yanksim reproduce` reports (app.report_delay draws them) ---------------
+CONTACTS = ("spring", "wall")
+ROWS = (("acceleration", "PD"), ("acceleration", "P"), ("position-position", "PD"),
+        ("force-position", "PD"), ("four-channel", "PD"))  # force control matters only to the first
+
+
+def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None) -> list[dict]:
+    """For each (architecture, force control) and contact scenario, passivity off: the
+    linear critical delay (:func:`linear_critical_delay`) and the nonlinear one
+    (:func:`nonlinear_critical_delay`), in control periods and seconds."""
+    base = params if params is not None else _default_params()
+    T = base.T_s
+    out = []
+    for arch, fc in rows:
+        p = base.replace(architecture=arch, force_control=fc, passivity="off")
+        for sc in contacts:
+            lin = linear_critical_delay(broken_loop(p, sc))
+            nl = nonlinear_critical_delay(p, sc)
+            out.append({
+                "architecture": arch, "force_control": fc, "scenario": sc,
+                "linear_d_real": lin.d_real, "linear_d_int": lin.d_int,
+                "linear_s": lin.d_int * T if lin.d_int >= 0 else math.inf,
+                "omega_radps": lin.omega_radps, "peak_gain": lin.peak_gain,
+                "verified": lin.verified, "converged": lin.converged,
+                "nonlinear_stable": nl.stable, "nonlinear_unstable": nl.unstable,
+                "nonlinear_s": nl.unstable * T if nl.unstable >= 0 else math.inf,
+                "noise_N": nl.noise, "max_delay_s": CAPACITY_STEPS * T,
+            })
+    return out
+
+
+def _default_params():
+    from .params import SimParams
+
+    return SimParams()
+
+
+def lag_table(delays=(0.0, 0.005, 0.02, 0.05, 0.1), architectures=None, duration: float = 1.5) -> list[dict]:
+    """Free drag: the slave's velocity lag behind the master's (:func:`velocity_lag`) for
+    each architecture and one-way delay, and that lag less the delay-free one."""
+    from .simulation import simulate
+
+    out = []
+    for arch in architectures or ("acceleration", "position-position", "force-position", "four-channel"):
+        base = None
+        for d in delays:
+            r = simulate("drag", duration=duration, architecture=arch, delay_s=d)
+            lag = velocity_lag(r.t, r.v_m, r.v_s, max_lag_s=d + 0.05)
+            base = lag if base is None else base
+            out.append({"architecture": arch, "delay_s": d, "lag_s": lag, "excess_s": lag - base,
+                        "fault": r.fault})
+    return out
+
+
+def passivity_runs(delay_s: float = 0.02, scenario: str = "wall", duration: float = 4.0, params=None) -> dict:
+    """The paper's scheme at a delay where it is unstable, without and with TDPA: each run's
+    samples and its figures over the last second: the slave force's spread (std), the
+    lowest observer reading, the force tracking error |mean(f_m + f_s)| (absolute and
+    relative to the operator's |mean f_m|), the position error, and the same for the
+    delay-free loop (the transparency TDPA gives up)."""
+    from .passivity import TOLERANCE_J
+    from .simulation import simulate
+
+    base = params if params is not None else _default_params()
+    runs = {"no delay": simulate(scenario, duration=duration, params=base),
+            "off": simulate(scenario, duration=duration, params=base.replace(delay_s=delay_s)),
+            "tdpa": simulate(scenario, duration=duration, params=base.replace(delay_s=delay_s,
+                                                                               passivity="tdpa"))}
+    n = int(round(1.0 / base.T_s))
+    figures = {}
+    for k, r in runs.items():
+        fm, fs = r.f_m[-n:], r.f_s[-n:]
+        figures[k] = {
+            "std_f_s_N": float(np.std(fs)), "min_channel_energy_J": float(np.min(r.channel_energy)),
+            "force_error_N": float(abs(np.mean(fm + fs))),
+            "force_error_pct": float(100.0 * abs(np.mean(fm + fs)) / abs(np.mean(fm))),
+            "position_error_m": float(np.mean(r.x_m[-n:] - r.x_s[-n:])),
+            "max_abs_v_s_mps": float(np.max(np.abs(r.v_s[-n:]))), "fault": r.fault,
+        }
+    return {"delay_s": delay_s, "scenario": scenario, "tolerance_J": TOLERANCE_J, "figures": figures,
+            "runs": runs}
+
+
+def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring", "wall"),
+               duration: float = 4.0, chunk: int = 100) -> list[dict]:
+    """position-position with wave variables over constant delays: the wave channel's
+    lowest energy (it must never be negative), the final position drift x_m - x_s and
+    force error, and whether the run stayed bounded."""
+    from .params import SimParams
+
+    out = []
+    for sc in scenarios:
+        for d in delays:
+            sim = Simulation(SimParams().replace(architecture="position-position", passivity="wave",
+                                                 delay_s=d), sc)
+            e_min, parts = math.inf, []
+            for _ in range(int(round(duration / (chunk * sim.params.T_s)))):
+                parts.append(sim.step(chunk))
+                e_min = min(e_min, float(sim.record.link.e_wave))
+            xm = np.concatenate([q.x_m for q in parts[-10:]])
+            xs = np.concatenate([q.x_s for q in parts[-10:]])
+            fm = np.concatenate([q.f_m for q in parts[-10:]])
+            fs = np.concatenate([q.f_s for q in parts[-10:]])
+            out.append({"scenario": sc, "delay_s": d, "min_wave_energy_J": e_min,
+                        "drift_m": float(np.mean(xm - xs)), "force_error_N": float(abs(np.mean(fm + fs))),
+                        "fault": parts[-1].fault})
+    return out

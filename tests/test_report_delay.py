@@ -1,0 +1,47 @@
+"""The delay section of `yanksim reproduce` (app.report_delay), quick mode."""
+
+import re
+
+import pytest
+
+from app.report_delay import section
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    out = tmp_path_factory.mktemp("delay")
+    res, md = section({"quick": True}, out)
+    return res, md, out
+
+
+def test_section_writes_its_figure_and_the_critical_delay_table(quick):
+    res, md, out = quick
+    assert (out / res["png"]).stat().st_size > 10_000
+    assert "| architecture | force control | contact | linear [ms] | nonlinear [ms] | verified |" in md
+    rows = res["critical_delays"]
+    assert {(r["architecture"], r["scenario"]) for r in rows} >= {("acceleration", "wall"),
+                                                                  ("force-position", "spring")}
+    assert all(r["verified"] for r in rows)
+
+
+def test_numbers_in_the_markdown_come_from_the_results(quick):
+    res, md, _ = quick
+    wall = next(r for r in res["critical_delays"]
+                if r["architecture"] == "acceleration" and r["scenario"] == "wall")
+    line = next(ln for ln in md.splitlines() if ln.startswith("| acceleration | PD | wall |"))
+    assert f"{1e3 * wall['linear_s']:.1f} ({wall['linear_d_real']:.2f} periods" in line
+    nl = wall["nonlinear_stable"], wall["nonlinear_unstable"]
+    assert f"{1e3 * wall['nonlinear_s']:.1f} ({nl[0]}/{nl[1]})" in line
+    tdpa = res["tdpa"]["figures"]["tdpa"]
+    assert f"a force tracking error of {tdpa['force_error_pct']:.0f} %" in md
+    n_wave = len(re.findall(r"^\| (spring|wall) \| \d+ \|", md, flags=re.M))
+    assert n_wave == len(res["wave"])
+
+
+def test_the_reported_results_say_what_the_issue_asks(quick):
+    res, _, _ = quick
+    f = res["tdpa"]["figures"]
+    assert f["off"]["std_f_s_N"] > 2.0 > 0.3 > f["tdpa"]["std_f_s_N"]  # unstable plain, held by TDPA
+    assert f["tdpa"]["min_channel_energy_J"] >= -res["tdpa"]["tolerance_J"]
+    assert f["tdpa"]["force_error_N"] > f["no delay"]["force_error_N"]  # the price, reported
+    assert all(w["min_wave_energy_J"] >= -1e-12 and not w["fault"] for w in res["wave"])
