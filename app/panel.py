@@ -23,6 +23,7 @@ import core
 from core import CHANNELS
 from core.simulation import samples_csv
 
+from .panel_channel import add_channel_folder
 from .ring import minmax_envelope
 from .runner import Runner
 
@@ -128,6 +129,7 @@ class Panel:
         self.chart_panel.set_width(440)
         self._wire()
         self.sync(force=True)
+        self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
 
     # -- charts --------------------------------------------------------------------------
     def _make_charts(self) -> dict:

@@ -1,0 +1,135 @@
+"""The "Channel" folder of the control panel: communication delay, jitter, loss, the
+bilateral architecture and the passivity controller, live (core.params.ChannelParams),
+and a chart of the passivity observer (``channel_energy``).
+
+:func:`add_channel_folder` builds it into a :class:`app.panel.Panel` and chains its
+refresh into the panel's (``sync`` and ``update_charts``, which the viewer calls at
+frame rate), so the panel needs one line to have it. Every change goes through
+``Runner.set_params``, the one command path: a refused value (a wave channel on an
+architecture that cannot carry it, a delay beyond the buffer) raises a notification to
+that user and the control springs back.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import viser.uplot as uplot
+
+import core
+from core import CHANNELS
+
+from .ring import minmax_envelope
+
+log = logging.getLogger("yanksim.panel")
+WINDOW_S = 4.0
+COLUMNS = 200
+I_T, I_E = CHANNELS.index("t"), CHANNELS.index("channel_energy")
+
+# (control, parameter, GUI value -> parameter value, parameter -> GUI value)
+_MS = (lambda v: float(v) * 1e-3, lambda s: round(s * 1e3, 3))
+_PCT = (lambda v: float(v) * 1e-2, lambda s: round(s * 1e2, 3))
+_SAME = (float, float)
+
+
+class ChannelFolder:
+    """The controls and the observer chart; see the module docstring."""
+
+    def __init__(self, panel):
+        self.panel = panel
+        server, runner = panel.server, panel.runner
+        self.runner = runner
+        gui = server.gui
+        ch = runner.sim.params.channel
+        # just below "Scenario and run" (its last control is the compare checkbox), where
+        # the three clicks of the README are found without scrolling; else last
+        anchor = getattr(panel, "compare", None)
+        order = anchor.order + 0.5 if anchor is not None else None
+        with gui.add_folder("Channel (delay, architecture, passivity)", order=order):
+            gui.add_markdown("Delay each way; try the wall at 20 ms, then TDPA on.")
+            self.arch = gui.add_dropdown("Architecture", core.ARCHITECTURES, initial_value=ch.architecture,
+                                         hint="acceleration: the paper's eqs. 31-33")
+            self.delay = gui.add_slider("Delay each way [ms]", 0.0, 500.0, 1.0, _MS[1](ch.delay_s))
+            self.jitter = gui.add_slider("Jitter, extra up to [ms]", 0.0, 50.0, 1.0, _MS[1](ch.jitter_s))
+            self.loss = gui.add_slider("Packet loss [%]", 0.0, 50.0, 1.0, _PCT[1](ch.loss))
+            self.passivity = gui.add_dropdown("Passivity", core.PASSIVITY_MODES, initial_value=ch.passivity,
+                                              hint="tdpa: observer + damper; wave: position-position only")
+            self.impedance = gui.add_slider("Wave impedance b [N s/m]", 1.0, 100.0, 1.0, ch.wave_impedance)
+        # the observer's chart joins the panel's live charts (its tab), below them
+        tab = getattr(panel, "_chart_tab", None)
+        with tab if tab is not None else gui.add_folder("Passivity observer"):
+            self.chart = gui.add_uplot(
+                tuple(np.zeros(2) for _ in range(3)),
+                (uplot.Series(label="t - now [s]"),
+                 uplot.Series(label="min(W_m, W_s) [J]", stroke="#8fd14f", width=1.5),
+                 uplot.Series(label="0", stroke="#888888", width=1, dash=(4.0, 4.0))),
+                title="Passivity observer [J]: < 0, the link generated energy",
+                scales={"x": uplot.Scale(time=False, range=(-WINDOW_S, 0.0))}, aspect=2.2, order=199)
+        self._controls = ((self.delay, "delay_s", _MS), (self.jitter, "jitter_s", _MS),
+                          (self.loss, "loss", _PCT), (self.impedance, "wave_impedance", _SAME))
+        self._seen = -1
+        self._wire()
+
+    def _wire(self) -> None:
+        r = self.runner
+
+        def user(fn):
+            async def cb(event):
+                if event.client is None:  # our own programmatic update
+                    return
+                try:
+                    fn(event)
+                except ValueError as e:
+                    event.client.add_notification("Refused", str(e), color="red", auto_close_seconds=6.0)
+                    self.sync(force=True)
+                except Exception as e:  # never let a GUI callback break the app
+                    log.exception("channel control failed")
+                    event.client.add_notification("Refused", str(e), color="red", auto_close_seconds=6.0)
+                    self.sync(force=True)
+            return cb
+
+        self.arch.on_update(user(lambda e: r.set_params(architecture=self.arch.value)))
+        self.passivity.on_update(user(lambda e: r.set_params(passivity=self.passivity.value)))
+        for h, name, (to_param, _) in self._controls:
+            h.on_update(user(lambda e, h=h, n=name, f=to_param: r.set_params(**{n: f(h.value)})))
+
+    def sync(self, force: bool = False) -> None:
+        """Pull the parameters into the controls after a change made elsewhere."""
+        r = self.runner
+        if not force and r.version == self._seen:
+            return
+        self._seen = r.version
+        ch = r.sim.params.channel
+        want = [(self.arch, ch.architecture), (self.passivity, ch.passivity)]
+        want += [(h, to_gui(getattr(ch, name))) for h, name, (_, to_gui) in self._controls]
+        for h, v in want:
+            if h.value != v:
+                h.value = v
+
+    def update(self) -> None:
+        """Redraw the observer chart from the runner's recording."""
+        data = self.runner.recording(WINDOW_S)
+        if data.shape[1] < 2:
+            return
+        t = data[I_T]
+        xd, yd = minmax_envelope(t - t[-1], np.vstack([data[I_E], np.zeros_like(t)]), COLUMNS)
+        self.chart.data = (xd, *[np.nan_to_num(y) for y in yd])
+
+
+def add_channel_folder(panel) -> ChannelFolder:
+    """Add the Channel folder to ``panel`` (an app.panel.Panel) and chain its refresh into
+    the panel's sync and update_charts."""
+    folder = ChannelFolder(panel)
+    sync, charts = panel.sync, panel.update_charts
+
+    def sync_both(force: bool = False) -> None:
+        sync(force)
+        folder.sync(force)
+
+    def charts_both() -> None:
+        charts()
+        folder.update()
+
+    panel.sync, panel.update_charts = sync_both, charts_both
+    return folder

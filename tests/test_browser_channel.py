@@ -1,0 +1,75 @@
+"""The Channel folder (app.panel_channel) in the real page: its controls reach the
+simulation through the one command path, and the API's changes show in them."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from tests.test_browser import viser_frame
+
+
+@pytest.fixture(scope="module")
+def page(server, browser):
+    pg = browser.new_page(viewport={"width": 1400, "height": 1400})
+    pg.goto(server.url + "/")
+    frame = viser_frame(pg)
+    frame.get_by_text("Channel (delay, architecture, passivity)").wait_for(timeout=30_000)
+    yield pg, frame
+    server.client.patch("/api/params", json={"delay_s": 0.0, "architecture": "acceleration",
+                                             "passivity": "off"})
+    pg.close()
+
+
+def channel(server):
+    p = server.client.get("/api/params").json()["params"]
+    return {k.split(".", 1)[1]: v for k, v in p.items() if k.startswith("channel.")}
+
+
+def choose(frame, label, option):
+    """Open a dropdown of the folder and pick an option."""
+    box = frame.get_by_label(label)
+    box.scroll_into_view_if_needed()
+    box.click()
+    frame.get_by_role("option", name=option).click()
+
+
+def wait_for(pred, timeout=5.0):
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_the_architecture_dropdown_switches_the_simulation(server, page):
+    pg, frame = page
+    choose(frame, "Architecture", "four-channel")
+    assert wait_for(lambda: channel(server)["architecture"] == "four-channel")
+    server.client.patch("/api/params", json={"architecture": "acceleration"})
+
+
+def test_the_delay_slider_sets_the_delay_in_milliseconds(server, page):
+    pg, frame = page
+    # the delay slider: 0-500 ms (y2's is 1-500)
+    slider = frame.locator('[role=slider][aria-valuemin="0"][aria-valuemax="500"]')
+    slider.scroll_into_view_if_needed()
+    slider.focus()
+    for _ in range(5):
+        slider.press("ArrowRight")
+    assert wait_for(lambda: channel(server)["delay_s"] == pytest.approx(0.005)), channel(server)
+    # an API change shows in the control
+    server.client.patch("/api/params", json={"delay_s": 0.02})
+    assert wait_for(lambda: slider.get_attribute("aria-valuenow") == "20")
+
+
+def test_wave_on_the_acceleration_scheme_is_refused_and_changes_nothing(server, page):
+    pg, frame = page
+    server.client.patch("/api/params", json={"architecture": "acceleration", "passivity": "off"})
+    choose(frame, "Passivity", "wave")
+    frame.get_by_text("Refused").first.wait_for(timeout=5000)
+    assert channel(server)["passivity"] == "off"
+    choose(frame, "Passivity", "tdpa")
+    assert wait_for(lambda: channel(server)["passivity"] == "tdpa")
