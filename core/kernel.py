@@ -75,8 +75,8 @@ def bilateral(s, p, T, inv_T):
     p_m = -m.f * m.v_est - (h_m - lk.h_m) * inv_T
     p_s = -sl.f * sl.v_est - (h_s - lk.h_s) * inv_T
     lk.h_m, lk.h_s = h_m, h_s
-    lk.e_in_m, lk.e_out_m = port_energy(lk.e_in_m, lk.e_out_m, T * p_m)
-    lk.e_in_s, lk.e_out_s = port_energy(lk.e_in_s, lk.e_out_s, T * p_s)
+    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m, T * p_m)
+    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s, T * p_s)
     # both packets through the channel
     k = s.step
     aux_m = lk.wave_m if wave else m.yank

@@ -13,7 +13,9 @@ less what the device itself stores (its kinetic energy and an end stop's spring,
 generation), and each side integrates its input and output energy separately (Ryu,
 Artigas and Preusche 2010's network form of the time-domain passivity approach):
 
-    E_in,i[n]  = T sum_k max(P_i[k], 0),   E_out,i[n] = T sum_k max(-P_i[k], 0).
+    E_in,i[n]  = T sum_k max(P_i[k], 0),   E_out,i[n] = T sum_k max(-P_i[k], 0)
+
+(over runs of samples of one sign, gathered to ``ENERGY_QUANTUM_J``: :func:`port_energy`).
 
 Each side sends its E_in through the channel with its packets (delayed, jittered and
 lost like them: a held energy is an old, smaller one, so the check stays conservative).
@@ -78,6 +80,9 @@ from numba import njit
 PASSIVITY_MODES = ("off", "tdpa", "wave")
 OFF, TDPA, WAVE = range(len(PASSIVITY_MODES))
 TOLERANCE_J = 5e-3  # the most the observers may read below zero: ~2 ms of a 2 W outflow
+# energy that must gather before it counts as in or out: 20x what one encoder count
+# (500 nm) moves under the actuator's 10 N, 50x below the tolerance
+ENERGY_QUANTUM_J = 1e-4
 
 
 @njit(cache=True, inline="always")
@@ -90,11 +95,19 @@ def device_energy(v, x, pp):
 
 
 @njit(cache=True, inline="always")
-def port_energy(e_in, e_out, dE):
-    """(E_in, E_out) after an energy dE [J] entered the port (out if negative)."""
-    if dE > 0.0:
-        return e_in + dE, e_out
-    return e_in, e_out - dE
+def port_energy(e_in, e_out, pending, dE):
+    """(E_in, E_out, pending) after an energy dE [J] entered the port (out if negative).
+
+    The increments gather in ``pending`` until it passes ENERGY_QUANTUM_J either way, and
+    only then count as in or out: a sensor dithering between two encoder counts moves
+    energy back and forth that cancels there, where a split sample by sample would
+    count every other sample as output and drain the observer for ever."""
+    pending += dE
+    if pending > ENERGY_QUANTUM_J:
+        return e_in + pending, e_out, 0.0
+    if pending < -ENERGY_QUANTUM_J:
+        return e_in, e_out - pending, 0.0
+    return e_in, e_out, pending
 
 
 @njit(cache=True, inline="always")

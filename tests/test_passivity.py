@@ -125,3 +125,21 @@ def test_tdpa_limit_stops_only_motion_against_the_external_force():
     assert limit(5.0, c_stop, 5.8, -1e-3) == c_stop  # mirror image
     assert limit(-7.0, c_stop, 5.8, -1e-3) == -7.0
     assert limit(-5.0, c_stop, -5.8, 1e-3) == -5.0  # passive so far: untouched
+
+
+def test_tdpa_observer_does_not_drain_while_the_contact_rests():
+    """The README's three clicks: the wall, the 5.8 N force source, 20 ms, then TDPA. Once
+    the ringing has stopped the observer must stay where it is: the encoder's dither
+    moves energy back and forth, which must not count as output every other sample."""
+    sim = core.Simulation(core.SimParams(), "wall")
+    sim.set_operator("constant")
+    sim.step(20_000)
+    sim.set_params(delay_s=0.02)
+    assert np.std(sim.step(30_000).f_s[-10_000:]) > 2.0  # it rings
+    sim.set_params(passivity="tdpa")
+    settle = sim.step(20_000)
+    assert np.std(settle.f_s[-5000:]) < 0.1
+    w0 = settle.channel_energy[-1]
+    rest = sim.step(100_000)  # 10 s at rest against the wall
+    assert rest.channel_energy.min() >= -TOLERANCE_J
+    assert abs(rest.channel_energy[-1] - w0) < 1e-4
