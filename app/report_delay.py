@@ -114,12 +114,14 @@ def section(cfg, outdir) -> tuple[dict, str]:
     lags = DA.lag_table(delays=(0.0, 0.02, 0.05) if quick else (0.0, 0.005, 0.02, 0.05, 0.1),
                         architectures=("acceleration", "force-position") if quick else None)
     tdpa = DA.passivity_runs(duration=2.0 if quick else 4.0)
+    tdpa_all = DA.tdpa_table(architectures=("acceleration",) if quick else None,
+                             duration=2.0 if quick else 4.0)
     wave = DA.wave_sweep(delays=(0.0, 0.1, 0.3) if quick else (0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5),
                          duration=2.0 if quick else 4.0)
     png = _figure(outdir, tdpa, wave, lags)
     fig = {k: v for k, v in tdpa.items() if k != "runs"}
-    res = {"critical_delays": table, "lags": lags, "tdpa": fig, "wave": wave, "png": png,
-           "state_bytes": core.records.STATE_BYTES, "runtime_s": time.perf_counter() - t0}
+    res = {"critical_delays": table, "lags": lags, "tdpa": fig, "tdpa_all": tdpa_all, "wave": wave,
+           "png": png, "state_bytes": core.records.STATE_BYTES, "runtime_s": time.perf_counter() - t0}
     return res, markdown(res)
 
 
@@ -176,7 +178,18 @@ def markdown(R: dict) -> str:
           "left it, ahead of the slave, so the slave keeps pressing harder than the operator feels: "
           f"a force tracking error of {f['tdpa']['force_error_pct']:.0f} % (the plain delay-free loop: "
           f"{f['no delay']['force_error_pct']:.3g} %). TDPA removes the oscillation, not the delay's "
-          "cost in transparency.", "",
+          "cost in transparency.", ""]
+    d_all = 1e3 * R["tdpa_all"][0]["delay_s"]
+    L += [f"Every architecture with TDPA at {d_all:g} ms each way (last second):", "",
+          "| architecture | contact | lowest observer reading [mJ] | f_s spread [N] | force error [N] |",
+          "|---|---|---|---|---|"]
+    for t in R["tdpa_all"]:
+        L.append(f"| {t['architecture']} | {t['scenario']} | {1e3 * t['min_channel_energy_J']:.2f} | "
+                 f"{t['std_f_s_N']:.3f} | {t['force_error_N']:.3f} |")
+    L += ["", "The observers hold within the tolerance except for force-position against the wall: "
+          "its force-display master, flung by the stiff operator robot, moves faster than its RFOB "
+          "estimate follows, and the observer (which measures the ports through those estimates) "
+          "lags the truth by that much.", "",
           "### Wave variables (position-position): passive for any constant delay, with drift", "",
           "| contact | delay [ms] | lowest wave-channel energy [J] | drift x_m - x_s [mm] | "
           "force error [N] | fault |", "|---|---|---|---|---|---|"]

@@ -499,3 +499,21 @@ def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring"
                         "drift_m": float(np.mean(xm - xs)), "force_error_N": float(abs(np.mean(fm + fs))),
                         "fault": parts[-1].fault})
     return out
+
+
+def tdpa_table(delay_s: float = 0.1, architectures=None, contacts=CONTACTS,
+               duration: float = 4.0) -> list[dict]:
+    """Every architecture with TDPA at one delay: the lowest observer reading, the slave
+    force's spread and the force tracking error over the last second."""
+    from .simulation import simulate
+
+    out = []
+    for arch in architectures or ("acceleration", "position-position", "force-position", "four-channel"):
+        for sc in contacts:
+            r = simulate(sc, duration=duration, architecture=arch, delay_s=delay_s, passivity="tdpa")
+            n = int(round(1.0 / (r.t[1] - r.t[0])))
+            out.append({"architecture": arch, "scenario": sc, "delay_s": delay_s,
+                        "min_channel_energy_J": float(np.min(r.channel_energy)),
+                        "std_f_s_N": float(np.std(r.f_s[-n:])),
+                        "force_error_N": float(abs(np.mean(r.f_m[-n:] + r.f_s[-n:]))), "fault": r.fault})
+    return out

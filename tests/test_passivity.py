@@ -143,3 +143,13 @@ def test_tdpa_observer_does_not_drain_while_the_contact_rests():
     rest = sim.step(100_000)  # 10 s at rest against the wall
     assert rest.channel_energy.min() >= -TOLERANCE_J
     assert abs(rest.channel_energy[-1] - w0) < 1e-4
+
+
+@pytest.mark.parametrize("arch,scenario", [(a, s) for a in core.ARCHITECTURES for s in ("spring", "wall")
+                                           if (a, s) != ("force-position", "wall")])
+def test_tdpa_observers_stay_within_tolerance_at_100_ms(arch, scenario):
+    """Every architecture with TDPA at 100 ms each way, except force-position against the
+    wall: its force-display master, flung by the stiff operator robot, moves faster than
+    the RFOB can follow, and its observer reads tens of mJ below zero (docs/results)."""
+    r = core.simulate(scenario, duration=4.0, architecture=arch, delay_s=0.1, passivity="tdpa")
+    assert r.fault == "" and r.channel_energy.min() >= -TOLERANCE_J
