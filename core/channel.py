@@ -119,6 +119,14 @@ def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
         d.next += 1
 
 
+def is_direct(params) -> bool:
+    """No delay, jitter, loss or scaling: the kernel lets each side read the other's
+    signals as they are (the derived flag ``direct``)."""
+    ch = params.channel
+    return (steps(ch.delay_s, params.T_s) == 0 and steps(ch.jitter_s, params.T_s) == 0 and ch.loss == 0.0
+            and ch.position_scale == 1.0 and ch.force_scale == 1.0)
+
+
 def steps(seconds: float, T_s: float) -> int:
     """A duration in whole control periods (the channel's unit)."""
     return int(round(seconds / T_s))
@@ -145,8 +153,15 @@ def prepare_link(s, params, old=None) -> None:
     ch = params.channel
     if old is None:
         lk.rng = seed_state(ch.seed)
-        lk.m2s.rx_x = s.master.x_enc
-        lk.s2m.rx_x = s.slave.x_enc
+    if old is None or (is_direct(old) and not is_direct(params)):
+        # the kernel skips the receivers while nothing is delayed or scaled (core.kernel):
+        # they start from what each side would have received last
+        oc0 = ch if old is None else old.channel
+        sides = ((lk.m2s, s.master, lk.wave_m, lk.e_in_m), (lk.s2m, s.slave, lk.wave_s, lk.e_in_s))
+        for d, ps, w, e in sides:
+            d.rx_x, d.rx_v, d.rx_f = ps.x_enc, ps.v_est, ps.f
+            d.rx_aux = w if oc0.passivity == "wave" else ps.yank
+            d.rx_e = e
     oc = None if old is None else old.channel
     if oc is not None and ch.passivity == "tdpa" and oc.passivity != "tdpa":
         lk.e_in_m = lk.e_out_m = lk.e_in_s = lk.e_out_s = lk.e_pend_m = lk.e_pend_s = 0.0

@@ -125,10 +125,11 @@ def _io_indices(sim: Simulation):
     p = sim.params
     names = memory_fields(sim.P) + list(_ARCH_MEMORY.get(p.channel.architecture, ()))
     mem = [flat_index(STATE, n) for n in names]
-    k = int(sim.S[0].step)
-    prev, new = (k - 1) % N_SLOTS, k % N_SLOTS
-    rin = [_ring_index(d, prev, c) for d in ("m2s", "s2m") for c in _PACKET]
-    sout = [_ring_index(d, new, c) for d in ("m2s", "s2m") for c in _PACKET]
+    rin, sout = [], []
+    for d in ("m2s", "s2m"):
+        k = int(sim.S[0]["link"][d]["sent"])  # the number of the packet sent next period
+        rin += [_ring_index(d, (k - 1) % N_SLOTS, c) for c in _PACKET]
+        sout += [_ring_index(d, k % N_SLOTS, c) for c in _PACKET]
     return names, np.asarray(mem + rin), np.asarray(mem + sout)
 
 

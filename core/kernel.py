@@ -40,6 +40,7 @@ from .architectures import (
     wave_pd_force,
 )
 from .channel import transfer
+from .controller import desired_accelerations
 from .environments import environment_force
 from .filters import EULER_LP, yank_step
 from .guard import NONE, plant_fault
@@ -72,34 +73,48 @@ def bilateral(s, p, T, inv_T):
     # the ports' energies: the passivity observer runs in every mode
     h_m = device_energy(m.v_est, m.x_enc, p.master)
     h_s = device_energy(sl.v_est, sl.x_enc, p.slave)
-    p_m = -m.f * m.v_est - (h_m - lk.h_m) * inv_T
-    p_s = -sl.f * sl.v_est - (h_s - lk.h_s) * inv_T
+    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m,
+                                                     -T * m.f * m.v_est - (h_m - lk.h_m))
+    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s,
+                                                     -T * sl.f * sl.v_est - (h_s - lk.h_s))
     lk.h_m, lk.h_s = h_m, h_s
-    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m, T * p_m)
-    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s, T * p_s)
-    # both packets through the channel
-    k = s.step
-    aux_m = lk.wave_m if wave else m.yank
-    aux_s = lk.wave_s if wave else sl.yank
-    transfer(lk.m2s, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
-             m.x_enc, m.v_est, m.f, aux_m, lk.e_in_m)
-    transfer(lk.s2m, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
-             sl.x_enc, sl.v_est, sl.f, aux_s, lk.e_in_s)
-    rm, rs = lk.s2m, lk.m2s  # what the master holds of the slave, and the slave of the master
-    lk.po_m = d.e_s2m * rm.rx_e - lk.e_out_m
-    lk.po_s = d.e_m2s * rs.rx_e - lk.e_out_s
-    # the other side's signals in this side's frame
-    x_s, v_s = d.x_s2m * rm.rx_x, d.x_s2m * rm.rx_v
-    f_s, y_s = d.f_s2m * rm.rx_f, d.f_s2m * rm.rx_aux
-    x_m, v_m = d.x_m2s * rs.rx_x, d.x_m2s * rs.rx_v
-    f_m, y_m = d.f_m2s * rs.rx_f, d.f_m2s * rs.rx_aux
+    if d.direct:
+        # no delay, jitter, loss or scaling: each side reads the other's signals as they
+        # are (core.channel.prepare_link fills the receivers when that changes)
+        lk.po_m = lk.e_in_s - lk.e_out_m
+        lk.po_s = lk.e_in_m - lk.e_out_s
+        if arch == ACCELERATION and pas != TDPA:
+            # eqs. (18)-(19), (31)-(33) on the shared errors: the kernel before the channel
+            a_m, a_s = desired_accelerations(m.x_enc - sl.x_enc, m.v_est - sl.v_est, m.f + sl.f,
+                                             m.yank + sl.yank, c.y1, c.w1, c.y2, d.w2,
+                                             d.sigma1, d.sigma2, d.sigma3)
+            return p.master.mass_n_kg * a_m + m.f_dis, p.slave.mass_n_kg * a_s + sl.f_dis
+        x_s, v_s, f_s, y_s = sl.x_enc, sl.v_est, sl.f, sl.yank
+        x_m, v_m, f_m, y_m = m.x_enc, m.v_est, m.f, m.yank
+        w_s, w_m = lk.wave_s, lk.wave_m
+    else:
+        # both packets through the channel
+        k = s.step
+        transfer(lk.m2s, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+                 m.x_enc, m.v_est, m.f, lk.wave_m if wave else m.yank, lk.e_in_m)
+        transfer(lk.s2m, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+                 sl.x_enc, sl.v_est, sl.f, lk.wave_s if wave else sl.yank, lk.e_in_s)
+        rm, rs = lk.s2m, lk.m2s  # what the master holds of the slave, and the slave of the master
+        lk.po_m = d.e_s2m * rm.rx_e - lk.e_out_m
+        lk.po_s = d.e_m2s * rs.rx_e - lk.e_out_s
+        # the other side's signals in this side's frame
+        x_s, v_s = d.x_s2m * rm.rx_x, d.x_s2m * rm.rx_v
+        f_s, y_s = d.f_s2m * rm.rx_f, d.f_s2m * rm.rx_aux
+        x_m, v_m = d.x_m2s * rs.rx_x, d.x_m2s * rs.rx_v
+        f_m, y_m = d.f_m2s * rs.rx_f, d.f_m2s * rs.rx_aux
+        w_s, w_m = rm.rx_aux, rs.rx_aux
     mn_m, mn_s = p.master.mass_n_kg, p.slave.mass_n_kg
     dob_m = dob_s = False
     if wave:
         b = ch.wave_impedance
-        f_wm, lk.wave_m = wave_master(m.v_est, rm.rx_aux, b, d.sqrt_2b)
+        f_wm, lk.wave_m = wave_master(m.v_est, w_s, b, d.sqrt_2b)
         c_m = -f_wm
-        u_w = rs.rx_aux
+        u_w = w_m
         # position-position (core.params allows no other): the slave's servo force goes back
         kp, kd = d.pp_s * mn_s * c.y1, d.pp_s * mn_s * c.w1
         f_ws = wave_pd_force(lk.x_sd, sl.x_enc, u_w, sl.v_est, kp, kd, b, d.sqrt_2b)

@@ -90,8 +90,13 @@ def device_energy(v, x, pp):
     """What a device itself stores [J]: its kinetic energy at the velocity estimate v and,
     past an end stop at the encoder reading x, the stop's spring energy."""
     h = 0.5 * pp.mass_n_kg * v * v
-    pen = x - pp.x_max_m if x > pp.x_max_m else (pp.x_min_m - x if x < pp.x_min_m else 0.0)
-    return h + 0.5 * pp.stop_stiffness_Npm * pen * pen
+    if x > pp.x_max_m:
+        pen = x - pp.x_max_m
+        h += 0.5 * pp.stop_stiffness_Npm * pen * pen
+    elif x < pp.x_min_m:
+        pen = pp.x_min_m - x
+        h += 0.5 * pp.stop_stiffness_Npm * pen * pen
+    return h
 
 
 @njit(cache=True, inline="always")

@@ -132,6 +132,7 @@ DERIVED = np.dtype([
     ("operator", I8),      # index in core.operators.OPERATORS
     ("delay_steps", I8), ("jitter_steps", I8),  # the channel's D and J_max [control periods]
     ("ideal", I8),         # 1: no delay, jitter or loss (the packet is handed over directly)
+    ("direct", I8),        # 1: ideal and unscaled: each side reads the other's signals as they are
     ("x_m2s", F8), ("x_s2m", F8),  # position and velocity scale into the receiver's frame
     ("f_m2s", F8), ("f_s2m", F8),  # force and yank scale into the receiver's frame
     ("e_m2s", F8), ("e_s2m", F8),  # energy scale into the receiver's frame (port power ratio)
@@ -231,6 +232,7 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["delay_steps"] = steps(ch.delay_s, T)
     d["jitter_steps"] = steps(ch.jitter_s, T)
     d["ideal"] = int(d["delay_steps"] == 0 and d["jitter_steps"] == 0 and ch.loss == 0.0)
+    d["direct"] = int(bool(d["ideal"]) and ap == 1.0 and af == 1.0)
     d["x_m2s"], d["x_s2m"] = ap, 1.0 / ap
     d["f_m2s"], d["f_s2m"] = 1.0 / af, af
     d["e_m2s"], d["e_s2m"] = ap / af, af / ap

@@ -157,3 +157,16 @@ def test_free_drag_the_slave_lags_the_master_by_the_delay():
 def test_state_record_size_stays_within_its_budget():
     # the runner copies it every ~4 ms and sweeps hold one per run: 0.55 s of packets
     assert core.records.STATE_BYTES < 600_000
+
+
+@pytest.mark.parametrize("scenario", ["nail", "wall", "drag"])
+def test_the_channel_path_without_delay_equals_the_direct_path_bit_for_bit(scenario):
+    """With nothing delayed or scaled the kernel skips the channel (derived.direct); sent
+    through the ring-buffer code with no delay instead, every sample must be the same."""
+    a = core.Simulation(core.SimParams(), scenario, buffer=8000)
+    b = core.Simulation(core.SimParams(), scenario, buffer=8000)
+    assert a.P[0].derived.direct == 1
+    b.P[0].derived.direct = 0
+    ra, rb = a.step(8000).array(), b.step(8000).array()
+    assert np.array_equal(ra, rb)
+    assert b.record.link.m2s.sent == 8000  # the packets did go through the channel
