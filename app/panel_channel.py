@@ -42,11 +42,8 @@ class ChannelFolder:
         self.runner = runner
         gui = server.gui
         ch = runner.sim.params.channel
-        # just below "Scenario and run" (its last control is the compare checkbox), where
-        # the three clicks of the README are found without scrolling; else last
-        anchor = getattr(panel, "compare", None)
-        order = anchor.order + 0.5 if anchor is not None else None
-        with gui.add_folder("Channel (delay, architecture, passivity)", order=order):
+        # last in the panel, after the controls that exist before it
+        with gui.add_folder("Channel (delay, architecture, passivity)"):
             gui.add_markdown("Delay each way; try the wall at 20 ms, then TDPA on.")
             self.arch = gui.add_dropdown("Architecture", core.ARCHITECTURES, initial_value=ch.architecture,
                                          hint="acceleration: the paper's eqs. 31-33")

@@ -347,8 +347,9 @@ class ChannelParams(_Rules):
 
     def check_capacity(self, T_s: float) -> None:
         """delay_s + jitter_s within the ring buffer at control period T_s."""
-        total = round(self.delay_s / T_s) + round(self.jitter_s / T_s)
-        if total > CAPACITY_STEPS:
+        periods = self.delay_s / T_s + self.jitter_s / T_s  # a float first: 1e307 s must not overflow
+        if not periods <= CAPACITY_STEPS + 1.0 or round(self.delay_s / T_s) + round(self.jitter_s / T_s) \
+                > CAPACITY_STEPS:
             raise ValueError(
                 f"delay_s + jitter_s = {self.delay_s + self.jitter_s:g} s: must be at most the channel "
                 f"buffer's {CAPACITY_STEPS} control periods, {CAPACITY_STEPS * T_s:g} s at T_s = {T_s:g} s")

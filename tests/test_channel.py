@@ -108,6 +108,8 @@ def test_capacity_rule_names_the_values_and_scales_with_the_control_period():
     core.SimParams(T_s=2e-4).replace(delay_s=1.0)  # twice the period, twice the time
     with pytest.raises(ValueError, match="delay_s"):
         core.SimParams().replace(delay_s=-0.01)
+    with pytest.raises(ValueError, match=r"delay_s \+ jitter_s = 1.36e\+307 s"):  # found by the API fuzzer
+        core.SimParams().replace(delay_s=1.36e307)
     with pytest.raises(ValueError, match=r"loss=1.5: must be a probability"):
         core.SimParams().replace(loss=1.5)
     with pytest.raises(ValueError, match="seed"):
