@@ -24,6 +24,7 @@ from core.envelope import minmax_envelope
 
 from .downloads import send_csv
 from .runner import SPEED_RANGE, Runner
+from .panel_channel import add_channel_folder
 
 log = logging.getLogger("yanksim.panel")
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
@@ -155,6 +156,7 @@ class Panel:
         self.chart_panel.set_width(440)
         self._wire()
         self.sync(force=True)
+        self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
 
     # -- charts --------------------------------------------------------------------------
     def _make_charts(self) -> dict:

@@ -9,10 +9,18 @@ no Python object, so it runs without the GIL. One control period, at t_k = k T:
 1. sensors: encoder reading and pseudo-derivative velocity of each plant;
 2. DOB and RFOB (eqs. 5-9) with the motor force applied over the last period;
 3. yank: alpha-beta-gamma filter (eqs. 34-39) or the Euler + low-pass baseline;
-4. controller (eqs. 31-33) -> motor force m_n a_des + f_dis_hat, saturated (eq. 8);
-   the operator (its hand target, or the operator robot's own loops);
+4. the link (:func:`bilateral`): the ports' energies (core.passivity), each side's
+   packet through the channel (core.channel), each side's command from its own signals
+   and the other side's delayed ones (core.architectures; the paper's eqs. 31-33 by
+   default), the passivity controller; then the motor forces (eq. 8: m_n a_des +
+   f_dis_hat on an acceleration-controlled side), saturated; the operator (its hand
+   target, or the operator robot's own loops);
 5. physics: ``substeps`` semi-implicit Euler sub-steps with those forces held;
 6. the divergence guard (core.guard): a runaway state stops the call there.
+
+With no delay, jitter or loss and the default architecture the link reduces, operation
+for operation, to eqs. (31)-(33) on the current signals of both sides: the output is
+bit-identical to the kernel before the channel existed (tests/test_channel.py).
 
 It returns the number of periods completed; ``S[0].fault`` holds the fault code.
 """
@@ -21,13 +29,25 @@ from __future__ import annotations
 
 from numba import njit
 
+from .architectures import (
+    ACCELERATION,
+    FORCE_POSITION,
+    FOUR_CHANNEL,
+    acceleration_master,
+    acceleration_slave,
+    lag_derivative,
+    position_pd,
+    wave_pd_force,
+)
+from .channel import transfer
 from .controller import desired_accelerations
 from .environments import environment_force
 from .filters import EULER_LP, yank_step
 from .guard import NONE, plant_fault
 from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
-from .plant import acceleration, motor_force, sense
+from .passivity import TDPA, WAVE, device_energy, limit, port_energy, wave_master, wave_slave
+from .plant import acceleration, actuate, motor_force, sense
 
 
 @njit(cache=True, inline="always")
@@ -39,13 +59,112 @@ def _estimate(ps, pp, p, a_v, inv_T):
 
 
 @njit(cache=True, inline="always")
+def bilateral(s, p, T, inv_T):
+    """Step 4 of the period: the link between the sides. Returns the motor force commands
+    (u_m, u_s) before saturation and leaves the passivity observers in s.link.po_m, po_s.
+
+    Each side computes in its own frame from its own signals and what it holds of the
+    other's (``rx_*``, scaled by the derived x_/f_/e_ factors, 1 without scaling)."""
+    ch, d, c = p.channel, p.derived, p.controller
+    m, sl, lk = s.master, s.slave, s.link
+    arch = ch.architecture
+    pas = ch.passivity
+    wave = pas == WAVE
+    # the ports' energies: the passivity observer runs in every mode
+    h_m = device_energy(m.v_est, m.x_enc, p.master)
+    h_s = device_energy(sl.v_est, sl.x_enc, p.slave)
+    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m,
+                                                     -T * m.f * m.v_est - (h_m - lk.h_m))
+    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s,
+                                                     -T * sl.f * sl.v_est - (h_s - lk.h_s))
+    lk.h_m, lk.h_s = h_m, h_s
+    if d.direct:
+        # no delay, jitter, loss or scaling: each side reads the other's signals as they
+        # are (core.channel.prepare_link fills the receivers when that changes)
+        lk.po_m = lk.e_in_s - lk.e_out_m
+        lk.po_s = lk.e_in_m - lk.e_out_s
+        if arch == ACCELERATION and pas != TDPA:
+            # eqs. (18)-(19), (31)-(33) on the shared errors: the kernel before the channel
+            a_m, a_s = desired_accelerations(m.x_enc - sl.x_enc, m.v_est - sl.v_est, m.f + sl.f,
+                                             m.yank + sl.yank, c.y1, c.w1, c.y2, d.w2,
+                                             d.sigma1, d.sigma2, d.sigma3)
+            return p.master.mass_n_kg * a_m + m.f_dis, p.slave.mass_n_kg * a_s + sl.f_dis
+        x_s, v_s, f_s, y_s = sl.x_enc, sl.v_est, sl.f, sl.yank
+        x_m, v_m, f_m, y_m = m.x_enc, m.v_est, m.f, m.yank
+        w_s, w_m = lk.wave_s, lk.wave_m
+    else:
+        # both packets through the channel
+        k = s.step
+        transfer(lk.m2s, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+                 m.x_enc, m.v_est, m.f, lk.wave_m if wave else m.yank, lk.e_in_m)
+        transfer(lk.s2m, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
+                 sl.x_enc, sl.v_est, sl.f, lk.wave_s if wave else sl.yank, lk.e_in_s)
+        rm, rs = lk.s2m, lk.m2s  # what the master holds of the slave, and the slave of the master
+        lk.po_m = d.e_s2m * rm.rx_e - lk.e_out_m
+        lk.po_s = d.e_m2s * rs.rx_e - lk.e_out_s
+        # the other side's signals in this side's frame
+        x_s, v_s = d.x_s2m * rm.rx_x, d.x_s2m * rm.rx_v
+        f_s, y_s = d.f_s2m * rm.rx_f, d.f_s2m * rm.rx_aux
+        x_m, v_m = d.x_m2s * rs.rx_x, d.x_m2s * rs.rx_v
+        f_m, y_m = d.f_m2s * rs.rx_f, d.f_m2s * rs.rx_aux
+        w_s, w_m = rm.rx_aux, rs.rx_aux
+    mn_m, mn_s = p.master.mass_n_kg, p.slave.mass_n_kg
+    dob_m = dob_s = False
+    if wave:
+        b = ch.wave_impedance
+        f_wm, lk.wave_m = wave_master(m.v_est, w_s, b, d.sqrt_2b)
+        c_m = -f_wm
+        u_w = w_m
+        # position-position (core.params allows no other): the slave's servo force goes back
+        kp, kd = d.pp_s * mn_s * c.y1, d.pp_s * mn_s * c.w1
+        f_ws = wave_pd_force(lk.x_sd, sl.x_enc, u_w, sl.v_est, kp, kd, b, d.sqrt_2b)
+        v_sd, lk.wave_s = wave_slave(u_w, f_ws, b, d.sqrt_2b)
+        c_s = f_ws
+        lk.x_sd += T * v_sd
+        # the wave channel's own energy: power in at the master minus out at the slave
+        lk.e_wave += T * (f_wm * m.v_est - f_ws * v_sd)
+    elif arch == ACCELERATION:
+        c_m = acceleration_master(m.x_enc - x_s, m.v_est - v_s, m.f + f_s, m.yank + y_s, c, d, mn_m)
+        c_s = acceleration_slave(x_m - sl.x_enc, v_m - sl.v_est, f_m + sl.f, y_m + sl.yank, c, d, mn_s)
+        dob_m = dob_s = True
+    elif arch == FORCE_POSITION:
+        c_m = -f_s
+        c_s = position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
+        dob_s = True
+    elif arch == FOUR_CHANNEL:
+        lk.acc_m = lag_derivative(lk.acc_m, lk.vprev_m, v_s, inv_T, d.a_acc)
+        lk.vprev_m = v_s
+        lk.acc_s = lag_derivative(lk.acc_s, lk.vprev_s, v_m, inv_T, d.a_acc)
+        lk.vprev_s = v_m
+        c_m = (-position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m) + mn_m * lk.acc_m
+               + p.master.viscous_n_Nspm * v_s + d.pp_m * m.f - d.pp_s * f_s)
+        c_s = (position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s) + mn_s * lk.acc_s
+               + p.slave.viscous_n_Nspm * v_m + d.pp_s * sl.f - d.pp_m * f_m)
+    else:  # position-position
+        c_m = -d.pp_m * position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m)
+        c_s = d.pp_s * position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
+    if pas == TDPA:
+        stop_m = -mn_m * m.v_est * inv_T
+        if not dob_m:
+            stop_m += m.f + p.master.viscous_n_Nspm * m.v_est
+        stop_s = -mn_s * sl.v_est * inv_T
+        if not dob_s:
+            stop_s += sl.f + p.slave.viscous_n_Nspm * sl.v_est
+        c_m = limit(c_m, stop_m, m.f, lk.po_m)
+        c_s = limit(c_s, stop_s, sl.f, lk.po_s)
+    u_m = c_m + m.f_dis if dob_m else c_m
+    u_s = c_s + sl.f_dis if dob_s else c_s
+    return u_m, u_s
+
+
+@njit(cache=True, inline="always")
 def control_period(s, p, o):
     """Advance state record s one control period under parameters p; write the sample
     (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
     guard's fault code (0: none)."""
     T = p.T_s
     inv_T = 1.0 / T
-    d, f, c = p.derived, p.filter, p.controller
+    d, f = p.derived, p.filter
     op = d.operator
     m, sl, rb = s.master, s.slave, s.robot
     use_lp = f.yank_source == EULER_LP
@@ -55,15 +174,10 @@ def control_period(s, p, o):
     _estimate(sl, p.slave, p, d.a_v_slave, inv_T)
     yank_step(m, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
     yank_step(sl, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
-    # 4: controller, eqs. (18)-(19), (31)-(33)
-    e_p = m.x_enc - sl.x_enc
-    e_v = m.v_est - sl.v_est
-    e_f = m.f + sl.f
-    e_y = m.yank + sl.yank
-    a_m, a_s = desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
-                                     d.sigma1, d.sigma2, d.sigma3)
-    u_m = motor_force(m, p.master, a_m)
-    u_s = motor_force(sl, p.slave, a_s)
+    # 4: the link: channel, architecture (eqs. 18-19, 31-33 by default), passivity
+    c_m, c_s = bilateral(s, p, T, inv_T)
+    u_m = actuate(m, p.master, c_m)
+    u_s = actuate(sl, p.slave, c_s)
     # the operator: a scripted or commanded hand target through the hand's lag
     po = p.operator
     if op == HAMMER:
@@ -109,6 +223,8 @@ def control_period(s, p, o):
     o.nail_depth = depth
     o.target = x_t
     o.u_m, o.u_s = m.u, sl.u
+    lk = s.link
+    o.channel_energy = lk.po_m if lk.po_m < lk.po_s else lk.po_s
     # 6: divergence guard
     fault = plant_fault(m, p.master)
     if fault == NONE:

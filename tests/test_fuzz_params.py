@@ -21,6 +21,7 @@ _STIFFNESSES = {"wall_stiffness_Npm", "nail_stiffness_Npm", "wood_stiffness_Npm"
                 "robot_link_stiffness_Npm"}
 _CUTOFFS = {"g_dis_radps", "g_reac_radps", "lp_cutoff_radps", "velocity_cutoff_radps"}
 PARTNERS = {"beta": {"alpha"}, "gamma": {"alpha", "beta"}, "x_min_m": {"x_max_m"}, "hammer_period_s": {"T_s"},
+            "delay_s": {"jitter_s", "T_s"},
             **{k: {"substeps", "T_s", "mass_kg"} | _DAMPINGS for k in _STIFFNESSES},
             **{k: {"substeps", "T_s", "mass_kg"} for k in ("coulomb_N", "coulomb_n_N")},
             **{k: {"T_s"} for k in _CUTOFFS}}
