@@ -9,6 +9,8 @@ import math
 import os
 from pathlib import Path
 
+from . import report_delay
+
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"
 CHS = ("position", "velocity", "force", "yank")  # Table II's channels
@@ -464,11 +466,16 @@ def section_roots(R) -> list[str]:
     return L
 
 
+def section_delay(R) -> list[str]:
+    """Delay, architectures and passivity (app.report_delay writes it)."""
+    return report_delay.markdown(R["delay"]).splitlines()
+
+
 def markdown(R) -> str:
     """results.md from the saved results."""
     L = []
     for sec in (section_header, section_main_table, section_definitions, section_fig2, section_exp1,
-                section_exp2, section_contact, section_drag, section_roots):
+                section_exp2, section_contact, section_drag, section_roots, section_delay):
         L += sec(R)
         if L[-1] != "":
             L.append("")

@@ -5,8 +5,9 @@ numbers come from core.delay_analysis.
     json_dict, markdown = section(cfg, outdir)
 
 ``cfg`` is the reproduction's configuration (a mapping; ``cfg.get("quick")`` selects
-short runs); ``outdir`` receives ``delay_passivity.png``. Run alone with
-``python -m app.report_delay --out docs/results [--quick]`` (writes ``delay.md``,
+short runs); ``outdir`` receives ``delay_passivity.png``. ``yanksim reproduce`` runs it as its
+last section (results.json's ``delay``, results.md's section of the same name). Run
+alone with ``python -m app.report_delay --out DIR [--quick]`` (writes ``delay.md``,
 ``delay.json`` and the figure there).
 """
 
@@ -125,6 +126,42 @@ def section(cfg, outdir) -> tuple[dict, str]:
     return res, markdown(res)
 
 
+def _disagree(r, tol_periods: int = 3) -> bool:
+    lin, nl = r["linear_d_int"], r["nonlinear_unstable"]
+    if (lin < 0) != (nl < 0):  # one finds a critical delay, the other none
+        return True
+    return lin >= 0 and abs(lin - nl) > max(tol_periods, 0.1 * max(lin, nl))
+
+
+def disagreements(rows) -> list[str]:
+    """A paragraph naming every row where the linear and nonlinear critical delays differ
+    by more than 3 periods or 10 % (or one finds none), with what the data say of it."""
+    bad = [r for r in rows if _disagree(r)]
+    if not bad:
+        return ["The linearised and the nonlinear critical delays agree within 3 periods or 10 % "
+                "in every row.", ""]
+    parts = []
+    for r in bad:
+        name = f"{r['architecture']} {r['force_control']} on the {r['scenario']}"
+        if r["linear_d_int"] < 0:
+            parts.append(f"{name}: the linearised loop is stable for every delay (peak loop gain "
+                         f"{r['peak_gain']:.2f}, {100 * (1 - r['peak_gain']):.0f} % short of 1), the "
+                         f"simulation goes unstable at {1e3 * r['nonlinear_s']:.1f} ms")
+        elif r["nonlinear_unstable"] < 0:
+            parts.append(f"{name}: the linearised loop goes unstable at {1e3 * r['linear_s']:.1f} ms, "
+                         f"the simulation stays stable to {1e3 * r['max_delay_s']:.0f} ms")
+        else:
+            ratio = r["nonlinear_unstable"] / max(1, r["linear_d_int"])
+            parts.append(f"{name}: linearised {1e3 * r['linear_s']:.1f} ms, simulated "
+                         f"{1e3 * r['nonlinear_s']:.1f} ms ({ratio:.1f}x)")
+    return ["**Where the two disagree** (more than 3 periods or 10 %): " + "; ".join(parts) + ". "
+            "The linearisation is about the resting contact and leaves out what the tapped "
+            "simulation meets: the encoder's quantisation, the actuators' saturation and the contact's "
+            "one-sidedness (a slave that leaves the surface). Which of them decides each of these rows "
+            "has not been established; for the live app, the simulated column is the one that "
+            "describes what a user will see.", ""]
+
+
 def markdown(R: dict) -> str:
     """The section's markdown from its results (every number from ``R``)."""
     T = 1e-4
@@ -152,7 +189,9 @@ def markdown(R: dict) -> str:
                  f"{_nl_cell(r)} | {'yes' if r['verified'] else 'NO'} |")
     L += ["", "A loop gain below 1 at every frequency means no delay can destabilise the "
           f"linearised contact; the nonlinear runs then go up to the buffer's "
-          f"{1e3 * R['critical_delays'][0]['max_delay_s']:.0f} ms.", ""]
+          f"{1e3 * R['critical_delays'][0]['max_delay_s']:.0f} ms. *Verified*: the linear "
+          "result's root count checks out (it says nothing about the nonlinear column).", ""]
+    L += disagreements(R["critical_delays"])
     tp = R["tdpa"]
     f = tp["figures"]
     d_ms = 1e3 * tp["delay_s"]
@@ -237,6 +276,7 @@ def _jsonable(x):
 
 
 def main(argv=None) -> int:
+    """`python -m app.report_delay --out DIR`: the delay section on its own."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/results")
     ap.add_argument("--quick", action="store_true")

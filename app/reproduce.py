@@ -16,6 +16,8 @@ computed by core:
 5. Mouse-like drags (core.drags).
 6. Eqs. (27)-(28): designed error roots against fits, the linearisation and the
    reduced force loop (core.linearize, core.force_loop).
+7. Communication delay, the four architectures, TDPA and wave variables
+   (core.delay_analysis; presented by app.report_delay).
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from core import contact_modes, drags, experiment1, experiment2, force_loop, mot
 from core import linearize as L
 from core.controller import error_roots
 
-from . import figures, report
+from . import figures, report, report_delay
 
 PAPER = {
     "snr_euler": 1.428, "snr_abg": 6.849,
@@ -295,10 +297,12 @@ def compute(outdir: Path, prog: Progress | None = None) -> dict:
     R["contact"] = contact(cfg, outdir, prog)
     R["drag"] = drag(cfg, outdir, prog)
     R["roots"] = roots(cfg, outdir, prog)
+    R["delay"] = report_delay.section(cfg, outdir)[0]
+    prog.step("delay, architectures, passivity")
     return R
 
 
-STEPS = 14
+STEPS = 15
 
 
 def readme_path(out: Path) -> Path | None:

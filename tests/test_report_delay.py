@@ -1,21 +1,18 @@
-"""The delay section of `yanksim reproduce` (app.report_delay), quick mode."""
+"""The delay section of `yanksim reproduce` (app.report_delay), from the full run."""
 
 import re
 
 import pytest
 
-from app.report_delay import section
-
 
 @pytest.fixture(scope="module")
-def quick(tmp_path_factory):
-    out = tmp_path_factory.mktemp("delay")
-    res, md = section({"quick": True}, out)
-    return res, md, out
+def delay(reproduction):
+    out, R, md = reproduction
+    return R["delay"], md, out
 
 
-def test_section_writes_its_figure_and_the_critical_delay_table(quick):
-    res, md, out = quick
+def test_section_writes_its_figure_and_the_critical_delay_table(delay):
+    res, md, out = delay
     assert (out / res["png"]).stat().st_size > 10_000
     assert "| architecture | force control | contact | linear [ms] | nonlinear [ms] | verified |" in md
     rows = res["critical_delays"]
@@ -24,8 +21,8 @@ def test_section_writes_its_figure_and_the_critical_delay_table(quick):
     assert all(r["verified"] for r in rows)
 
 
-def test_numbers_in_the_markdown_come_from_the_results(quick):
-    res, md, _ = quick
+def test_numbers_in_the_markdown_come_from_the_results(delay):
+    res, md, _ = delay
     wall = next(r for r in res["critical_delays"]
                 if r["architecture"] == "acceleration" and r["scenario"] == "wall")
     line = next(ln for ln in md.splitlines() if ln.startswith("| acceleration | PD | wall |"))
@@ -38,10 +35,25 @@ def test_numbers_in_the_markdown_come_from_the_results(quick):
     assert n_wave == len(res["wave"])
 
 
-def test_the_reported_results_say_what_the_issue_asks(quick):
-    res, _, _ = quick
+def test_the_reported_results_say_what_the_issue_asks(delay):
+    res, _, _ = delay
     f = res["tdpa"]["figures"]
     assert f["off"]["std_f_s_N"] > 2.0 > 0.3 > f["tdpa"]["std_f_s_N"]  # unstable plain, held by TDPA
     assert f["tdpa"]["min_channel_energy_J"] >= -res["tdpa"]["tolerance_J"]
     assert f["tdpa"]["force_error_N"] > f["no delay"]["force_error_N"]  # the price, reported
     assert all(w["min_wave_energy_J"] >= -1e-12 and not w["fault"] for w in res["wave"])
+
+
+def test_every_row_where_linear_and_nonlinear_disagree_is_named(delay):
+    from app.report_delay import _disagree
+
+    res, md, _ = delay
+    rows = res["critical_delays"]
+    bad = [r for r in rows if _disagree(r)]
+    para = next((ln for ln in md.splitlines() if ln.startswith("**Where the two disagree**")), "")
+    for r in rows:
+        name = f"{r['architecture']} {r['force_control']} on the {r['scenario']}:"
+        assert (name in para) == (r in bad), name
+    assert _disagree({"linear_d_int": -1, "nonlinear_unstable": 900})  # none vs found
+    assert not _disagree({"linear_d_int": 46, "nonlinear_unstable": 47})
+    assert _disagree({"linear_d_int": 72, "nonlinear_unstable": 275})

@@ -17,10 +17,9 @@ COMMITTED = ROOT / "docs" / "results" / "results.json"
 
 
 @pytest.fixture(scope="module")
-def full(tmp_path_factory):
-    out = tmp_path_factory.mktemp("repro")
-    assert reproduce.run(out=str(out), readme=None) == 0
-    return out, json.loads((out / "results.json").read_text())
+def full(reproduction):
+    out, R, _ = reproduction
+    return out, R
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +35,7 @@ def test_files_are_written(full):
     out, R = full
     pngs = sorted(p.name for p in out.glob("*.png"))
     want = [R["fig2"]["png"], R["exp1"]["png"], *R["exp2"]["png"], R["contact"]["png"], R["drag"]["png"],
-            R["roots"]["png"]]
+            R["roots"]["png"], R["delay"]["png"]]
     assert sorted(want) == pngs and all((out / p).stat().st_size > 5000 for p in pngs)
     assert (out / "results.md").read_text() == report.markdown(R)
 
