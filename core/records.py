@@ -240,7 +240,11 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["sqrt_2b"] = math.sqrt(2.0 * ch.wave_impedance)
     d["a_acc"] = 1.0 - math.exp(-ACCEL_DAMPING_NSPM / (params.master.mass_n_kg * (1.0 + kappa)) * T)
     flat = P.view(F8)
-    assert np.all(np.isfinite(flat[_FLOAT_SLOTS_P])), "pack: non-finite parameter"
+    if not np.all(np.isfinite(flat[_FLOAT_SLOTS_P])):  # e.g. kappa * k_es,n overflowing
+        bad = [p for p in _float_paths(PARAMS) if not math.isfinite(flat[flat_index(PARAMS, p)])]
+        raise ValueError(f"{bad[0]}={float(flat[flat_index(PARAMS, bad[0])])!r}: the kernel's coefficients "
+                         f"must be finite; with these parameters not finite: {', '.join(bad)} (a product "
+                         "or ratio of parameters beyond float range, in core.records.pack)")
     return P
 
 
@@ -275,6 +279,10 @@ def leaf_paths(dtype: np.dtype, prefix: str = "") -> list[str]:
         elif sub.shape == ():
             out.append(prefix + name)
     return out
+
+
+def _float_paths(dtype) -> list[str]:
+    return [p for p in leaf_paths(dtype) if _leaf_dtype(dtype, p) == F8]
 
 
 def _float_slots(dtype) -> np.ndarray:

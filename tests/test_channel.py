@@ -103,12 +103,14 @@ def test_snapshot_and_replay_repeat_bit_for_bit_with_jitter_and_loss():
 def test_capacity_rule_names_the_values_and_scales_with_the_control_period():
     cap = CAPACITY_STEPS * 1e-4
     core.SimParams().replace(delay_s=0.5, jitter_s=cap - 0.5)  # fits exactly
-    with pytest.raises(ValueError, match=r"delay_s=0.\d+ s with jitter_s=0.\d+ s: together at most .* 5500 control"):
+    with pytest.raises(ValueError,
+                       match=r"delay_s=0.\d+ s with jitter_s=0.\d+ s: together at most .* 5500 control"):
         core.SimParams().replace(delay_s=0.5, jitter_s=0.1)
     core.SimParams(T_s=2e-4).replace(delay_s=1.0)  # twice the period, twice the time
     with pytest.raises(ValueError, match="delay_s"):
         core.SimParams().replace(delay_s=-0.01)
-    with pytest.raises(ValueError, match=r"delay_s=1.36e\+307 s with jitter_s=0 s"):  # found by the API fuzzer
+    # found by the API fuzzer
+    with pytest.raises(ValueError, match=r"delay_s=1.36e\+307 s with jitter_s=0 s"):
         core.SimParams().replace(delay_s=1.36e307)
     with pytest.raises(ValueError, match=r"loss=1.5: must be a probability"):
         core.SimParams().replace(loss=1.5)
@@ -172,3 +174,11 @@ def test_the_channel_path_without_delay_equals_the_direct_path_bit_for_bit(scena
     ra, rb = a.step(8000).array(), b.step(8000).array()
     assert np.array_equal(ra, rb)
     assert b.record.link.m2s.sent == 8000  # the packets did go through the channel
+
+
+def test_parameters_whose_coefficients_overflow_are_refused_by_name():
+    """Found by the API fuzzer: a scale that overflows a derived coefficient is a
+    ValueError naming it (a 422 over HTTP), not an assertion (a 500)."""
+    p = core.SimParams().replace(k_es_n_Npm=1e308, position_scale=1e10)
+    with pytest.raises(ValueError, match=r"^derived\.sigma1=nan: the kernel's coefficients must be finite"):
+        core.Simulation(p, "free")
