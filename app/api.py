@@ -189,7 +189,8 @@ _STATUS_FIELDS = {
     "errors": (int, Field(description="exceptions caught (runner, GUI, API); each is logged and the "
                                       "state restored")),
     "faults": (int, Field(description="times the divergence guard fired since start")),
-    "compare": (bool, Field(description="a twin runs the other force-control mode")),
+    "compare": (bool, Field(description="a twin runs on the same hand input (see twin)")),
+    "twin": (str, Field(description="what the twin runs, e.g. 'P, acceleration'; '' without one")),
     "fault": (str, Field(description="the divergence guard's last report; cleared by a reset or after "
                                      "5 s of running without a fault")),
 }
@@ -281,10 +282,14 @@ class OperatorIn(BaseModel):
 
 
 class CompareIn(BaseModel):
-    """Start or stop the twin that runs the other force-control mode on the same hand."""
+    """Start or stop the twin that runs on the same hand input (by default in the other
+    force-control mode); optionally say how it differs (app.pair.TwinSpec)."""
 
     model_config = _STRICT
     on: bool = Field(description="true starts the twin from the current state")
+    force_control: str | None = Field(None, description="'other' (default), 'same', 'P' or 'PD'")
+    architecture: str | None = Field(None, description="'same' or one of core.ARCHITECTURES")
+    passivity: str | None = Field(None, description="'same' or one of core.PASSIVITY_MODES")
 
 
 class Ok(BaseModel):
@@ -509,7 +514,7 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
                  paused=v.paused, speed=v.speed, rt_factor=st.rt_factor, drift_s=st.drift_s,
                  dropped_s=st.dropped_s, late_chunks=st.late_chunks, max_gap_s=st.max_gap_s,
                  max_gap_60s_s=st.max_gap_60s_s, errors=runner.errors.value, faults=v.faults,
-                 compare=v.compare, fault=v.fault)
+                 compare=v.compare, twin=v.twin.describe(v.params) if v.compare else "", fault=v.fault)
         return State(**_finite(s))
 
     def params_out() -> ParamsOut:
@@ -594,7 +599,8 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
     def compare(body: CompareIn):
         """Start or stop the twin that runs the other mode on the same hand input."""
         try:
-            runner.set_compare(body.on)
+            runner.set_compare(body.on, force_control=body.force_control,
+                               architecture=body.architecture, passivity=body.passivity)
         except ValueError as e:
             raise _unprocessable(e, "on") from None
         return Ok()

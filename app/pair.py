@@ -1,6 +1,6 @@
 """The live simulation pair: the simulation the user drives, the optional twin that runs
-the other force-control mode on the same hand input, their recordings, and recovery
-from faults and exceptions.
+on the same hand input with another force-control mode, architecture or passivity
+setting (:class:`TwinSpec`), their recordings, and recovery from faults and exceptions.
 
 Owned by one thread (the runner's); everything here is called between chunks through
 the command path. Recovery, in order of escalation:
@@ -51,6 +51,47 @@ def other_mode(mode: str) -> str:
     return a if mode == b else b
 
 
+SAME = "same"
+
+
+@dataclass(frozen=True)
+class TwinSpec:
+    """How the compare twin differs from the run the user drives, on the same hand input.
+
+    force_control: ``"other"`` (the default: P against PD), ``"same"``, or a mode of
+    ``core.FORCE_CONTROL_MODES``; architecture: ``"same"`` or one of
+    ``core.ARCHITECTURES``; passivity: ``"same"`` or one of ``core.PASSIVITY_MODES``.
+    Everything else is the main run's, and follows it when it changes.
+    """
+
+    force_control: str = "other"
+    architecture: str = SAME
+    passivity: str = SAME
+
+    def __post_init__(self):
+        for name, allowed in (("force_control", ("other", SAME, *FORCE_CONTROL_MODES)),
+                              ("architecture", (SAME, *core.ARCHITECTURES)),
+                              ("passivity", (SAME, *core.PASSIVITY_MODES))):
+            v = getattr(self, name)
+            if v not in allowed:
+                raise ValueError(f"{name}={v!r}: must be one of {', '.join(allowed)}")
+
+    def params(self, main: core.SimParams) -> core.SimParams:
+        """The twin's parameters for the main run's ``main`` (validated by core)."""
+        mode = main.controller.force_control
+        fc = other_mode(mode) if self.force_control == "other" else \
+            mode if self.force_control == SAME else self.force_control
+        ch = {k: getattr(self, k) for k in ("architecture", "passivity") if getattr(self, k) != SAME}
+        return main.replace(force_control=fc, **ch)
+
+    def describe(self, main: core.SimParams) -> str:
+        """What the twin runs, in the words of the panel (e.g. "P, force-position")."""
+        p = self.params(main)
+        ch = p.channel
+        return ", ".join([p.controller.force_control, ch.architecture]
+                         + ([f"passivity {ch.passivity}"] if ch.passivity != "off" else []))
+
+
 @dataclass(frozen=True)
 class Advance:
     """What one chunk did: steps run (fewer than asked if the guard fired), and whether
@@ -78,6 +119,7 @@ class SimPair:
         self.inputs = InputRecorder(self.main, checkpoint_steps=INPUT_CHECKPOINT_STEPS,
                                     keep=INPUT_CHECKPOINTS_KEPT)
         self.twin: core.Simulation | None = None
+        self.twin_spec = TwinSpec()
         capacity = int(round((record_seconds + RING_MARGIN_S) / LIVE_PERIOD_MIN_S))
         channels = len(core.CHANNELS)
         self.ring, self.twin_ring = Ring(channels, capacity), Ring(channels, capacity)
@@ -126,8 +168,7 @@ class SimPair:
         operator = operator or self.main.operator
         runs = [(params, self.main)]
         if self.twin is not None:
-            other = params.replace(force_control=other_mode(params.controller.force_control))
-            runs.append((other, self.twin))
+            runs.append((self.twin_spec.params(params), self.twin))
         n = max(1, int(self.PROBE_S / params.T_s))
         for p, live in runs:
             for where, start in (("from the current state", live.snapshot()),
@@ -153,7 +194,7 @@ class SimPair:
         self.main.set_params(new)
         self.inputs.record("params")
         if self.twin is not None:
-            self.twin.set_params(new.replace(force_control=other_mode(new.controller.force_control)))
+            self.twin.set_params(self.twin_spec.params(new))
         self._clean_steps = 0
         if period_changed:
             self.reset()
@@ -204,13 +245,18 @@ class SimPair:
         self._quick_faults = 0
         self._since_fault = None
 
-    def set_compare(self, on: bool) -> None:
-        """Start (from the current state) or stop the twin in the other mode."""
+    def set_compare(self, on: bool, spec: TwinSpec | None = None) -> None:
+        """Start (from the current state) or stop the twin; ``spec``, if given, says how
+        it differs from the main run (a running twin restarts from the main state)."""
+        if spec is not None and spec != self.twin_spec:
+            spec.params(self.main.params)  # refused here, before anything changes
+            self.twin_spec = spec
+            if on and self.twin is not None:
+                self.twin = None  # started again below with the new spec
         if on and self.twin is None:
             p = self.main.params
             self.check_live(p, twin=True)
-            twin = core.Simulation(p.replace(force_control=other_mode(p.controller.force_control)),
-                                   self.main.scenario, buffer=self.chunk_cap + 1)
+            twin = core.Simulation(self.twin_spec.params(p), self.main.scenario, buffer=self.chunk_cap + 1)
             twin.set_operator(self.main.operator)
             twin.restore(self.main.snapshot())  # same state, other mode: they part from here
             self.twin_ring.clear()
@@ -310,7 +356,7 @@ class SimPair:
     def _apply_recovery_params(self, p: core.SimParams) -> None:
         self.main.set_params(p)
         if self.twin is not None:
-            self.twin.set_params(p.replace(force_control=other_mode(p.controller.force_control)))
+            self.twin.set_params(self.twin_spec.params(p))
 
     def warm(self) -> None:
         """One chunk and one probe through every path, then put everything back: first

@@ -20,7 +20,6 @@ import viser.uplot as uplot
 import core
 from core.envelope import minmax_envelope
 
-
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
 COLUMNS = 200
@@ -52,6 +51,13 @@ class ChannelFolder:
             self.passivity = gui.add_dropdown("Passivity", core.PASSIVITY_MODES, initial_value=ch.passivity,
                                               hint="tdpa: observer + damper; wave: position-position only")
             self.impedance = gui.add_slider("Wave impedance b [N s/m]", 1.0, 100.0, 1.0, ch.wave_impedance)
+            tw = runner.view.twin
+            self.twin_arch = gui.add_dropdown("Twin architecture", ("same", *core.ARCHITECTURES),
+                                              initial_value=tw.architecture,
+                                              hint="what the compare twin runs on the same hand")
+            self.twin_passivity = gui.add_dropdown("Twin passivity", ("same", *core.PASSIVITY_MODES),
+                                                   initial_value=tw.passivity,
+                                                   hint="e.g. plain here, tdpa in the twin")
         # the observer's chart joins the panel's live charts (its tab), below them
         tab = getattr(panel, "_chart_tab", None)
         with tab if tab is not None else gui.add_folder("Passivity observer"):
@@ -87,6 +93,10 @@ class ChannelFolder:
 
         self.arch.on_update(user(lambda e: r.set_params(architecture=self.arch.value)))
         self.passivity.on_update(user(lambda e: r.set_params(passivity=self.passivity.value)))
+        self.twin_arch.on_update(user(
+            lambda e: r.set_compare(r.view.compare, architecture=self.twin_arch.value)))
+        self.twin_passivity.on_update(user(
+            lambda e: r.set_compare(r.view.compare, passivity=self.twin_passivity.value)))
         for h, name, (to_param, _) in self._controls:
             h.on_update(user(lambda e, h=h, n=name, f=to_param: r.set_params(**{n: f(h.value)})))
 
@@ -98,7 +108,8 @@ class ChannelFolder:
             return
         self._seen = v.version
         ch = v.params.channel
-        want = [(self.arch, ch.architecture), (self.passivity, ch.passivity)]
+        want = [(self.arch, ch.architecture), (self.passivity, ch.passivity),
+                (self.twin_arch, v.twin.architecture), (self.twin_passivity, v.twin.passivity)]
         want += [(h, to_gui(getattr(ch, name))) for h, name, (_, to_gui) in self._controls]
         for h, v in want:
             if h.value != v:

@@ -17,6 +17,7 @@ caller whose command has returned sees its effect in :attr:`Runner.view`.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import threading
@@ -33,7 +34,7 @@ from core.params import FORCE_CONTROL_MODES
 
 from .commands import CommandQueue
 from .pacer import Pacer
-from .pair import OPERATOR_KINDS, SimPair
+from .pair import OPERATOR_KINDS, SimPair, TwinSpec
 from .stats import ErrorCount, RateLimitedLog, Stats, StatsSnapshot
 
 log = logging.getLogger("yanksim.runner")
@@ -50,6 +51,7 @@ class RunnerView:
     version: int  # bumped by every command, so viewers know to refresh their controls
     state: Mapping[str, float]  # latest sample by channel (core.CHANNELS)
     twin_state: Mapping[str, float] | None  # the compare twin's, None without one
+    twin: TwinSpec  # how the twin differs from the main run (when it runs)
     params: core.SimParams
     scenario: core.Scenario
     operator: str
@@ -63,6 +65,7 @@ class RunnerView:
     mode_switches: tuple[tuple[float, str], ...]  # (t, mode) of the latest switches
     stats: StatsSnapshot
     errors: int
+    published_at: float = 0.0  # the runner's clock (monotonic) when this view was made
 
     @property
     def force_control(self) -> str:
@@ -211,11 +214,21 @@ class Runner:
             return f"paused, then stepped {ms:g} ms" if was_running else f"stepped {ms:g} ms"
         return self.command(apply)
 
-    def set_compare(self, on: bool) -> None:
-        """Run a twin in the other force-control mode on the same hand input, or stop it."""
+    def set_compare(self, on: bool, force_control: str | None = None, architecture: str | None = None,
+                    passivity: str | None = None) -> None:
+        """Run a twin on the same hand input, or stop it. By default the twin runs the
+        other force-control mode; ``force_control`` ("other", "same", "P", "PD"),
+        ``architecture`` and ``passivity`` ("same" or a name) say otherwise
+        (:class:`~app.pair.TwinSpec`; what is not given keeps its current setting)."""
         if not isinstance(on, bool):
             raise ValueError(f"on={on!r}: must be true or false")
-        self.command(lambda pair: pair.set_compare(on))
+        changes = {k: v for k, v in (("force_control", force_control), ("architecture", architecture),
+                                     ("passivity", passivity)) if v is not None}
+
+        def apply(pair: SimPair):
+            spec = dataclasses.replace(pair.twin_spec, **changes) if changes else None
+            pair.set_compare(on, spec)
+        self.command(apply)
 
     def samples(self, seconds: float, twin: bool = False,
                 channels: tuple[str, ...] | None = None) -> np.ndarray:
@@ -310,11 +323,11 @@ class Runner:
         return RunnerView(
             version=self._version, state=types.MappingProxyType(pair.state(sim)),
             twin_state=types.MappingProxyType(pair.state(pair.twin)) if pair.twin is not None else None,
-            params=sim.params, scenario=sim.scenario, operator=sim.operator,
+            twin=pair.twin_spec, params=sim.params, scenario=sim.scenario, operator=sim.operator,
             paused=self._pacer.paused, speed=self._pacer.speed, t=sim.t, steps=sim.steps,
             nail_depth=sim.nail_depth, fault=pair.fault, faults=pair.faults,
             mode_switches=tuple(pair.mode_switches), stats=self._stats.snapshot(self.clock()),
-            errors=self.errors.value)
+            errors=self.errors.value, published_at=self.clock())
 
     def _publish(self) -> None:
         self.view = self._build_view()  # one reference assignment: readers see old or new

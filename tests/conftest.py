@@ -41,7 +41,8 @@ def _restore_server(request):
     changed = {k: v for k, v in default.items() if now.get(k) != v}
     if changed:
         assert c.patch("/api/params", json=changed).status_code == 200, changed
-    c.put("/api/compare", json={"on": False})
+    c.put("/api/compare", json={"on": False, "force_control": "other", "architecture": "same",
+                                "passivity": "same"})
     c.put("/api/run", json={"paused": False, "speed": 1.0})
     c.put("/api/scenario", json={"name": "free"})
 
@@ -56,3 +57,16 @@ def browser():
         b = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+@pytest.fixture(scope="session")
+def reproduction(tmp_path_factory):
+    """The whole `yanksim reproduce`, once per session: (out dir, results.json as saved,
+    results.md). Every test of a reproduce section reads this one run."""
+    import json
+
+    from app import reproduce
+
+    out = tmp_path_factory.mktemp("repro")
+    assert reproduce.run(out=str(out), readme=None) == 0
+    return out, json.loads((out / "results.json").read_text()), (out / "results.md").read_text()

@@ -127,8 +127,19 @@ def test_recording_csv_and_json(server):
 def test_compare_mode(server):
     c = server.client
     assert c.put("/api/compare", json={"on": True}).status_code == 200
-    assert c.get("/api/state").json()["compare"] is True
-    assert c.put("/api/compare", json={"on": False}).status_code == 200
+    s = c.get("/api/state").json()
+    assert s["compare"] is True and s["twin"] == ("P, acceleration" if s["force_control"] == "PD"
+                                                  else "PD, acceleration")
+    r = c.put("/api/compare", json={"on": True, "force_control": "same", "architecture": "force-position"})
+    assert r.status_code == 200
+    assert c.get("/api/state").json()["twin"] == f"{s['force_control']}, force-position"
+    r = c.put("/api/compare", json={"on": True, "passivity": "damper"})
+    assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["body", "passivity"]
+    assert "passivity='damper': must be one of" in r.json()["detail"][0]["msg"]
+    assert c.get("/api/state").json()["twin"] == f"{s['force_control']}, force-position"  # unchanged
+    assert c.put("/api/compare", json={"on": False, "force_control": "other", "architecture": "same"}
+                 ).status_code == 200
+    assert c.get("/api/state").json()["twin"] == ""
 
 
 def test_api_docs_work_offline(server):

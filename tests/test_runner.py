@@ -436,3 +436,33 @@ def test_readers_never_see_a_half_made_state_while_the_runner_runs():
         t.join(30)
     r.stop()
     assert not errors
+
+
+# -- the compare twin ----------------------------------------------------------------------
+def test_the_twin_can_run_another_architecture_on_the_same_hand():
+    """Issue 12: the compare twin runs another architecture or passivity setting than the
+    main run; with the same mode, architecture and passivity it is the main run itself."""
+    r, clock = make(scenario="spring", force_control="PD")
+    r.set_compare(True, force_control="same")
+    r.set_operator_target(0.02)
+    run_for(r, clock, 0.5)
+    assert r.view.twin_state["x_s"] == r.view.state["x_s"]  # nothing differs: bit for bit
+    r.set_compare(True, architecture="position-position", passivity="tdpa")
+    v = r.view
+    assert v.twin.describe(v.params) == "PD, position-position, passivity tdpa"
+    assert v.params.channel.architecture == "acceleration"  # the main run is untouched
+    r.set_operator_target(0.03)
+    run_for(r, clock, 0.5)
+    assert r.view.twin_state["x_s"] != r.view.state["x_s"]
+    assert abs(r.view.twin_state["x_s"] - r.view.state["x_s"]) < 5e-3  # both follow the hand
+
+
+def test_a_twin_setting_that_does_not_exist_is_refused_and_changes_nothing():
+    r, clock = make(scenario="free")
+    r.set_compare(True)
+    before = r.view.twin
+    with pytest.raises(ValueError, match="^architecture='wave-wave': must be one of same, acceleration"):
+        r.set_compare(True, architecture="wave-wave")
+    assert r.view.twin == before and r.view.compare
+    with pytest.raises(ValueError, match="^force_control='PID'"):
+        r.set_compare(True, force_control="PID")
