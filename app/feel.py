@@ -9,28 +9,36 @@ it (``static/feel.js``):
   value since the last message (so a 1 ms impact between two messages is not lost);
 - ``impacts``: every contact onset since the last message, each with its peak yank
   [N/s] (the RFOB force's filtered derivative, the quantity the paper is about), its
-  peak force [N] and ``wall_ms``, the wall-clock time (Unix ms) at which the simulation
-  reached it: the page compares it with its own clock to measure the latency;
+  peak force [N] and ``wall_ms``, the wall-clock time (Unix ms) at which the real-time
+  simulation was due to reach it (the runner's pacing, not when the message was made):
+  the page compares it with its own clock plus the audio output latency to measure the
+  latency from contact to sound;
 - ``hum_hz``: the frequency of the contact's ringing, measured from the force itself
   (zero crossings of f_s about its mean while in contact, last 0.3 s of simulated time);
-- ``t``, ``mode``, ``contact``.
+- ``t``, ``mode``, ``contact``, ``x_m`` (the master's position [m], where a gamepad
+  takes over from) and ``rail`` (the master's travel [m], what a target may be).
 
 Page to server: ``{"target_m": x}`` (the gamepad's stick or trigger, at the browser's
-frame rate, through the same command path as the mouse) and ``{"release": true}``.
-A refused target gets ``{"error": "..."}`` back and changes nothing.
+frame rate, through the same command path as the mouse). A refused target gets
+``{"error": "..."}`` back and changes nothing.
 """
 
 from __future__ import annotations
 
 import asyncio
 import json
+import logging
 import math
 import time
 
 import numpy as np
 
+# at module level: FastAPI resolves the handler's annotation in this module's namespace
+from fastapi import WebSocket, WebSocketDisconnect
+
 import core
 
+log = logging.getLogger("yanksim.feel")
 FEED_HZ = 60.0
 HUM_WINDOW_S = 0.3
 CH = {c: i for i, c in enumerate(core.CHANNELS)}
@@ -64,10 +72,16 @@ class FeelFeed:
         """The next message: what happened since the previous one."""
         view = self.runner.view
         now_wall = time.time()
+        # the wall clock at which the simulation was due at view.state's time: the view's
+        # age (the runner clock is monotonic) and the pacer's drift, not "now"
+        age = time.monotonic() - view.published_at
+        due_wall = now_wall - age + view.stats.drift_s / (view.speed or 1.0)
         t_now = float(view.state.get("t", 0.0))
         speed = float(view.speed) or 1.0
         T = view.params.T_s
+        m = view.params.master
         msg = {"t": t_now, "mode": view.force_control, "f": float(view.state.get("f_env", 0.0)),
+               "x_m": float(view.state.get("x_m", 0.0)), "rail": [m.x_min_m, m.x_max_m],
                "f_max": 0.0, "contact": False, "impacts": [], "hum_hz": 0.0, "wall_ms": 1e3 * now_wall}
         if t_now < self._t_last:  # the run restarted (reset, scenario): start over
             self._t_last, self._touch_last, self._tail = -math.inf, False, np.empty((3, 0))
@@ -85,14 +99,14 @@ class FeelFeed:
         touch = fn > _TOUCH_N
         prev = np.r_[self._touch_last, touch[:-1]]
         onsets = np.nonzero(touch & ~prev)[0]
-        ends = np.r_[onsets[1:], len(tn)]
+        ends = np.r_[onsets[1:], len(tn)] if onsets.size else onsets
         for i, j in zip(onsets, ends, strict=True):
             seg = slice(i, min(j, i + int(0.02 / T) + 1))  # its first 20 ms
             msg["impacts"].append({
                 "t": float(tn[i]), "yank_peak": float(np.max(np.abs(yn[seg]))),
                 "f_peak": float(np.max(fn[seg])),
                 # the wall clock when the simulation was at that sample
-                "wall_ms": 1e3 * (now_wall - (t_now - float(tn[i])) / speed)})
+                "wall_ms": 1e3 * (due_wall - (t_now - float(tn[i])) / speed)})
         self._touch_last = bool(touch[-1])
         self._t_last = float(tn[-1])
         tail = np.hstack([self._tail, np.vstack([tn, new[CH["f_s"]], fn])])
@@ -105,8 +119,6 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
     """Register ``/ws/feel`` on a FastAPI app; ``allowed(host, origin)`` decides whether a
     page's websocket may connect (the server's Host/Origin policy: HTTP middleware does
     not see websockets)."""
-    from fastapi import WebSocket, WebSocketDisconnect
-
     @app.websocket("/ws/feel")
     async def feel(ws: WebSocket):
         """The feel feed (see app.feel): contact for sound and rumble, gamepad targets in."""
@@ -134,7 +146,12 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
         reader = asyncio.create_task(receive())
         try:
             while not reader.done():
-                msg = await asyncio.to_thread(feed.message)
+                try:
+                    msg = await asyncio.to_thread(feed.message)
+                except Exception:  # a bug here must not silently end the feed: say it, go on
+                    log.exception("feel message failed")
+                    await asyncio.sleep(1.0)
+                    continue
                 await asyncio.wait_for(ws.send_text(json.dumps(msg)), timeout=1.0)
                 await asyncio.sleep(1.0 / FEED_HZ)
         except (WebSocketDisconnect, asyncio.TimeoutError, RuntimeError):

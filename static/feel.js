@@ -8,12 +8,13 @@
 // browser only starts audio from a user gesture).
 (() => {
   "use strict";
-  const RAIL = { lo: 0.0, hi: 0.08 };   // the hand's useful range on the rail [m]
-  const YANK_FULL = 2e4;               // N/s: a click at full volume
+  const SPAN_M = 0.04;                 // full stick (or trigger) travel moves the hand this far [m]
+  const YANK_QUIET = 10, YANK_FULL = 1e3;  // N/s: the click's loudness goes with log10(yank)
+                                           // between these (a hammer blow on the nail: ~200 N/s)
   const DEAD_ZONE = 0.15;              // stick or trigger travel that means "the user moved it"
   const state = {
     ws: null, sound: false, volume: 0.5, pad: true, padInput: "stick", fullScaleN: 50,
-    audio: null, hum: null, humGain: null, padActive: false, padIdleSince: 0,
+    audio: null, hum: null, humGain: null, padActive: false, padIdleSince: 0, grabX: 0,
     latencies: [], rumbles: [], last: null, status: {},
   };
   window.__feel = state;  // for tests and the curious
@@ -90,10 +91,14 @@
     const src = ctx.createBufferSource();
     src.buffer = buf;
     const g = ctx.createGain();
-    g.gain.value = state.volume * Math.min(1, impact.yank_peak / YANK_FULL);
+    const level = Math.log10(Math.max(impact.yank_peak, YANK_QUIET) / YANK_QUIET) / Math.log10(YANK_FULL / YANK_QUIET);
+    g.gain.value = state.volume * Math.min(1, Math.max(0.05, level));
     src.connect(g).connect(ctx.destination);
     src.start();
-    const latency = performance.timeOrigin + performance.now() - impact.wall_ms;
+    // from the instant the simulation reached the contact to the instant the click leaves
+    // the speakers: now, plus what the audio stack adds before output
+    const outMs = 1e3 * ((ctx.baseLatency || 0) + (ctx.outputLatency || 0));
+    const latency = performance.timeOrigin + performance.now() + outMs - impact.wall_ms;
     state.latencies.push(latency);
     if (state.latencies.length > 200) state.latencies.shift();
     const s = [...state.latencies].sort((a, b) => a - b);
@@ -145,8 +150,7 @@
     act.playEffect(trigger ? "trigger-rumble" : "dual-rumble", params).catch(() => {});
   }
 
-  function release() {
-    if (state.padActive) send({ release: true });
+  function release() {  // the hand stays where the stick left it, as after a mouse drag
     state.padActive = false;
   }
 
@@ -159,18 +163,22 @@
       return;
     }
     say("pad", `gamepad: ${pad.id || "connected"}`);
-    let u;  // 0..1 along the hand's range
+    let u;  // -1..1 (stick, +: towards the slave's side, +x) or 0..1 (trigger)
     if (state.padInput === "trigger") {
       const b = pad.buttons[7];
       u = b ? (typeof b === "object" ? b.value : b) : 0;
     } else {
-      u = ((pad.axes[0] || 0) + 1) / 2;
+      u = pad.axes[0] || 0;
     }
-    const moved = state.padInput === "trigger" ? u > DEAD_ZONE / 2 : Math.abs(pad.axes[0] || 0) > DEAD_ZONE;
+    const moved = state.padInput === "trigger" ? u > DEAD_ZONE / 2 : Math.abs(u) > DEAD_ZONE;
     const now = performance.now();
+    if (moved && !state.padActive && state.last) state.grabX = state.last.x_m;  // take over where it is
     if (moved) { state.padActive = true; state.padIdleSince = now; }
     else if (state.padActive && now - state.padIdleSince > 1000) { release(); return; }
-    if (state.padActive) send({ target_m: RAIL.lo + u * (RAIL.hi - RAIL.lo) });
+    if (state.padActive && state.last) {
+      const [lo, hi] = state.last.rail;
+      send({ target_m: Math.min(hi, Math.max(lo, state.grabX + u * SPAN_M)) });
+    }
   }
 
   // -- the websocket -------------------------------------------------------------------

@@ -1,0 +1,121 @@
+"""Measure sound and gamepad (static/feel.js) in the live app: the latency from a contact
+in the simulation to its click, and the runner's timing with sound and gamepad on
+against off, interleaved in one session (figures printed, nothing asserted).
+
+    .venv/bin/python tools/measure_feel.py [--seconds 30] [--rounds 2] [--json]
+
+Starts `yanksim serve` (nail scenario), opens the app's page in Debian's headless
+Chromium with the real WebAudio (autoplay allowed, so no gesture is needed) and a
+stubbed gamepad whose stick swings the hand into the nail at ~2 Hz, its actuator
+recording the rumble calls. Phases, alternated ``--rounds`` times:
+
+- *feel on*: sound on, the gamepad drives the hand (every animation frame a target);
+- *feel off*: sound off, no gamepad, the scripted hammer makes the impacts.
+
+Latency: feel.js's own measure per click, (page clock now + the AudioContext's
+baseLatency + outputLatency) - the wall-clock instant the real-time simulation was due
+at the contact (app.feel). Runner: simulated seconds per wall second, the runner's
+real-time factor, late chunks, and the server's CPU, per phase.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+from tools.measure_live import cpu_seconds  # noqa: E402
+
+PAD = """
+(() => {
+  const calls = [];
+  const pad = { id: "measure pad", connected: true, axes: [0, 0, 0, 0],
+    buttons: Array.from({ length: 17 }, () => ({ value: 0, pressed: false })),
+    vibrationActuator: { effects: ["dual-rumble"],
+      playEffect: (t, p) => { calls.push(p.strongMagnitude); return Promise.resolve("complete"); } } };
+  window.__pad = pad; window.__rumbleCalls = calls; window.__padOn = false;
+  navigator.getGamepads = () => (window.__padOn ? [pad] : []);
+  setInterval(() => { pad.axes[0] = 0.45 + 0.55 * Math.sin(performance.now() / 1000 * 2 * Math.PI * 2); }, 4);
+})();
+"""
+
+
+def pct(v, q):
+    v = sorted(v)
+    return v[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
+
+
+def phase(srv, pg, on: bool, seconds: float) -> dict:
+    c = srv.client
+    if on:
+        c.put("/api/operator", json={"kind": "hand"})
+        pg.evaluate("window.__padOn = true; window.__feel.latencies.length = 0")
+        pg.locator("#feel-sound").check()
+    else:
+        pg.evaluate("window.__padOn = false")
+        pg.locator("#feel-sound").uncheck()
+        time.sleep(1.2)  # the pad lets go of the hand
+        c.put("/api/operator", json={"kind": "hammer"})
+    time.sleep(2.0)
+    s0, cpu0, w0 = c.get("/api/state").json(), cpu_seconds(srv.proc.pid), time.monotonic()
+    n0 = pg.evaluate("window.__rumbleCalls.length")
+    time.sleep(seconds)
+    s1, cpu1, w1 = c.get("/api/state").json(), cpu_seconds(srv.proc.pid), time.monotonic()
+    wall = w1 - w0
+    out = {"sim_over_wall": (s1["t"] - s0["t"]) / wall, "rt_factor_reported": s1["rt_factor"],
+           "late_chunks": s1["late_chunks"] - s0["late_chunks"],
+           "server_cpu_pct_of_one_core": 100.0 * (cpu1 - cpu0) / wall,
+           "rumble_calls_per_s": (pg.evaluate("window.__rumbleCalls.length") - n0) / wall}
+    if on:
+        lat = pg.evaluate("window.__feel.latencies.slice()")
+        audio = pg.evaluate("window.__feel.audio ? [window.__feel.audio.baseLatency || 0, "
+                            "window.__feel.audio.outputLatency || 0] : null")
+        out.update({"clicks": len(lat), "latency_ms_median": pct(lat, 0.5),
+                    "latency_ms_p95": pct(lat, 0.95), "latency_ms_max": max(lat) if lat else float("nan"),
+                    "audio_base_output_latency_s": audio})
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--rounds", type=int, default=2)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    from playwright.sync_api import sync_playwright
+
+    srv = start_server("--scenario", "nail")
+    out = {"load_average_before": os.getloadavg()}
+    try:
+        with sync_playwright() as pw:
+            b = pw.chromium.launch(executable_path=CHROMIUM, headless=True,
+                                   args=[*CHROMIUM_ARGS, "--autoplay-policy=no-user-gesture-required"])
+            ctx = b.new_context(viewport={"width": 1400, "height": 900})
+            ctx.add_init_script(PAD)
+            pg = ctx.new_page()
+            pg.goto(srv.url + "/")
+            pg.wait_for_function("window.__feel && window.__feel.last !== null", timeout=60_000)
+            pg.evaluate("document.getElementById('feel').open = true")
+            time.sleep(5.0)
+            for k in range(a.rounds):
+                for on in (True, False):
+                    out[f"feel {'on' if on else 'off'}, round {k + 1}"] = phase(srv, pg, on, a.seconds)
+            b.close()
+    finally:
+        srv.stop()
+    out["load_average_after"] = os.getloadavg()
+    if a.json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k}: {v}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
