@@ -23,8 +23,9 @@ import core
 from core.envelope import minmax_envelope
 
 from .downloads import send_csv
-from .runner import SPEED_RANGE, Runner
 from .panel_channel import add_channel_folder
+from .panel_replay import add_replay_folder
+from .runner import SPEED_RANGE, Runner
 
 log = logging.getLogger("yanksim.panel")
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
@@ -157,6 +158,7 @@ class Panel:
         self._wire()
         self.sync(force=True)
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
+        self.replay = add_replay_folder(self)  # the same hand through the other mode (app.panel_replay)
 
     # -- charts --------------------------------------------------------------------------
     def _make_charts(self) -> dict:

@@ -1,0 +1,125 @@
+"""The "Replay" folder of the control panel: the last 10 s of the live run's hand input,
+replayed headless through the other force-control mode (core.replay), drawn beside
+what the live run did, with both runs' figures (issue 14).
+
+The replay runs on a worker thread (one at a time; a click while one runs is refused
+with a notification), never on the runner's thread or viser's event loop: it reads the
+runner only through ``Runner.input_log`` and ``Runner.samples``, the command path.
+:func:`add_replay_folder` adds it to an :class:`app.panel.Panel` with one call.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import numpy as np
+import viser.uplot as uplot
+
+import core
+from core.envelope import minmax_envelope
+from core.metrics import settling_time
+
+from .pair import other_mode
+
+log = logging.getLogger("yanksim.panel")
+REPLAY_S = 10.0
+COLUMNS = 300
+CHANNELS = ("t", "x_s", "f_s")
+
+
+def compare(live: np.ndarray, replayed: core.Result) -> dict:
+    """The live samples (``CHANNELS`` x time, as Runner.samples) and a replay over the same
+    steps, cut to their overlap: {"t", "live", "replay"} with t relative to the end, and
+    each run's figures (peak force on the slave [N], its settling time [s] after the peak,
+    the slave's final position [m])."""
+    t_live = live[0]
+    first = int(np.searchsorted(t_live, replayed.t[0] - 1e-9))
+    n = min(len(replayed.t), len(t_live) - first)
+    t = replayed.t[:n]
+    runs = {"live": live[2, first:first + n], "replay": replayed.f_s[:n]}
+    out = {"t": t - t[-1] if n else t, "n": n}
+    for name, f_s in runs.items():
+        force = f_s  # the slave's reaction force estimate (RFOB), + when the environment pushes back
+        k = int(np.argmax(force)) if n else 0
+        ts = settling_time(t[k:], force[k:], band=0.05) if n - k > 2 else float("nan")
+        out[name] = {"force": force, "peak_N": float(force[k]) if n else float("nan"),
+                     "settling_s": float(ts)}
+    out["x_s_end_m"] = {"live": float(live[1, first + n - 1]) if n else float("nan"),
+                        "replay": float(replayed.x_s[n - 1]) if n else float("nan")}
+    return out
+
+
+class ReplayFolder:
+    """The button, the comparison chart and its figures; see the module docstring."""
+
+    def __init__(self, panel):
+        self.runner = panel.runner
+        gui = panel.server.gui
+        with gui.add_folder("Replay (same hand, other mode)"):
+            gui.add_markdown("Your last 10 s of hand input, replayed through the other force-control mode.")
+            self.button = gui.add_button("Replay last 10 s in the other mode")
+            self.summary = gui.add_markdown("")
+            self.chart = gui.add_uplot(
+                tuple(np.zeros(2) for _ in range(3)),
+                (uplot.Series(label="t - end [s]"),
+                 uplot.Series(label="live", stroke="#f39c12", width=1.5),
+                 uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
+                title="Slave reaction force f_s [N]: live vs replay",
+                scales={"x": uplot.Scale(time=False)}, aspect=2.0)
+        self._busy = threading.Lock()
+        self.last: dict | None = None  # the latest comparison (for tests and the curious)
+
+        @self.button.on_click
+        def _(event):
+            if not self._busy.acquire(blocking=False):
+                if event.client is not None:
+                    event.client.add_notification("Replay", "a replay is already running", color="yellow",
+                                                  auto_close_seconds=3.0)
+                return
+            threading.Thread(target=self._run, args=(event.client,), name="yanksim-replay",
+                             daemon=True).start()
+
+    def _run(self, client) -> None:
+        try:
+            self.last = self.replay()
+            self._show(self.last)
+        except Exception as e:  # never let a GUI action break the app
+            log.exception("replay failed")
+            if client is not None:
+                client.add_notification("Replay failed", str(e), color="red", auto_close_seconds=6.0)
+        finally:
+            self._busy.release()
+
+    def replay(self) -> dict:
+        """Take the input log, replay it in the other mode, and compare with the live run."""
+        r = self.runner
+        mode = r.view.force_control
+        other = other_mode(mode)
+        logd = r.input_log(REPLAY_S)
+        live = r.samples(REPLAY_S + 2.5, channels=CHANNELS)  # the log starts at a checkpoint
+        rep = core.replay(logd, force_control=other)
+        c = compare(live, rep)
+        c["modes"] = {"live": mode, "replay": other}
+        return c
+
+    def _show(self, c: dict) -> None:
+        if c["n"] < 2:
+            self.summary.content = "Nothing to replay yet: move the hand first."
+            return
+        xd, yd = minmax_envelope(c["t"], np.vstack([c["live"]["force"], c["replay"]["force"]]), COLUMNS)
+        self.chart.data = (xd, *yd)
+
+        def fig(name):
+            d = c[name]
+            ts = "never" if not np.isfinite(d["settling_s"]) else f"{d['settling_s']:.3f} s"
+            return f"peak {d['peak_N']:.2f} N, settles (5 %) in {ts}"
+        m = c["modes"]
+        self.summary.content = (f"**live ({m['live']})**: {fig('live')}  \n"
+                                f"**replay ({m['replay']})**: {fig('replay')}  \n"
+                                f"over the last {-c['t'][0]:.1f} s")
+
+
+def add_replay_folder(panel) -> ReplayFolder:
+    """Add the Replay folder to ``panel`` (an app.panel.Panel)."""
+    return ReplayFolder(panel)
