@@ -317,6 +317,9 @@ def study_scaling(runs: int = 256, duration: float = 2.0, repeats: int = 3,
 
 
 def run(as_json: bool = False, quick: bool = False) -> dict:
+    """Measure the kernel per scenario and mode, plain Python, JIT compile, the batched
+    kernel and a control period's anatomy (and, unless ``quick``, the vectorisation
+    ceiling and the study's scaling); print a table or JSON and return the figures."""
     import core
 
     steps = 50_000 if quick else 400_000

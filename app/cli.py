@@ -89,6 +89,7 @@ def cmd_replay(a) -> int:
 
 
 def cmd_bench(a) -> int:
+    """`yanksim bench`: the kernel's speed figures."""
     from . import bench
 
     bench.run(as_json=a.json, quick=a.quick)
@@ -96,12 +97,14 @@ def cmd_bench(a) -> int:
 
 
 def cmd_reproduce(a) -> int:
+    """`yanksim reproduce`: the paper's figures and tables beside ours (app.reproduce)."""
     from . import reproduce
 
     return reproduce.run(out=a.out, readme=a.readme)
 
 
 def cmd_serve(a) -> int:
+    """`yanksim serve` (the default): the live simulator, its page and API."""
     from . import server
 
     return server.serve(host=a.host, port=a.port, viser_port=a.viser_port, scenario=a.scenario,
@@ -133,6 +136,7 @@ def _serve_args(p) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The `yanksim` argument parser, one subcommand per cmd_* function."""
     import core
 
     p = argparse.ArgumentParser(prog="yanksim", description=__doc__,
@@ -174,6 +178,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The `yanksim` entry point; returns the exit status (2 for a refused argument)."""
     p = build_parser()
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):

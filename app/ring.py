@@ -16,10 +16,12 @@ class Ring:
         self.count = 0
 
     def clear(self) -> None:
+        """Forget every sample (the capacity stays)."""
         self.head = 0
         self.count = 0
 
     def append(self, block: np.ndarray) -> None:
+        """Append a (channels x n) block, overwriting the oldest samples when full."""
         n = block.shape[1]
         if n >= self.capacity:
             self.data[:, :] = block[:, -self.capacity:]

@@ -239,6 +239,7 @@ class CriticalDelay:
     peak_gain: float
 
     def seconds(self, T: float) -> float:
+        """The critical delay in seconds at control period T [s] (d_int periods)."""
         return self.d_int * T
 
 
@@ -305,6 +306,7 @@ class NonlinearDelay:
 
     @property
     def bracket(self) -> tuple[int, int]:
+        """(last stable, first unstable) delay in control periods."""
         return self.stable, self.unstable
 
 

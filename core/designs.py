@@ -127,10 +127,12 @@ class Design:
 
     @property
     def shape(self) -> tuple[int, ...]:
+        """Runs along each axis (then samples per run, for a sampled design)."""
         return tuple(len(v) for v in self.axes.values()) + ((self.n_samples,) if self.samples else ())
 
     @property
     def n_runs(self) -> int:
+        """How many runs the design holds (the product of its shape)."""
         return int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
 
     @property

@@ -194,6 +194,7 @@ class ControllerParams(_Rules):
 
     @property
     def eta(self) -> float:
+        """eta = k_es,n / k_em,n, the design stiffness ratio of eqs. (32)-(33) [-]."""
         return self.k_es_n_Npm / self.k_em_n_Npm
 
     @property
