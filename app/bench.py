@@ -357,9 +357,12 @@ _SESSIONS = {"one": "in a LocalCluster (this session)", "own": "as `dask worker`
 
 
 def _print(r: dict) -> None:
+    import core
+
+    T = core.SimParams().T_s  # the rates are of Table I's control period
     print(f"fused kernel, {r['substeps']} physics sub-steps per control step, one thread")
     for k, v in r["steps_per_s"].items():
-        print(f"  {k:<12} {v / 1e6:6.2f} M steps/s   ({v * 1e-4:,.0f}x real time)")
+        print(f"  {k:<12} {v / 1e6:6.2f} M steps/s   ({v * T:,.0f}x real time)")
     print(f"plain Python (numba JIT disabled), {r['python_steps']} steps: "
           f"{r['python_steps_per_s']:,.0f} steps/s")
     print(f"JIT / plain Python (wall, PD, same run): {r['jit_over_python']:,.0f}x")

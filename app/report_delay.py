@@ -20,8 +20,6 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 PNG = "delay_passivity.png"
 
 
@@ -164,10 +162,13 @@ def disagreements(rows) -> list[str]:
 
 def markdown(R: dict) -> str:
     """The section's markdown from its results (every number from ``R``)."""
-    T = 1e-4
+    import core
+
+    T = core.SimParams().T_s
     L = ["## Communication delay, architectures and passivity", "",
          "The link between the sides (core.channel): a one-way delay in each direction, optional "
-         "jitter and loss, inside the fused kernel (a ring buffer of 0.55 s of packets in the "
+         "jitter and loss, inside the fused kernel (a ring buffer of "
+         f"{R['critical_delays'][0]['max_delay_s']:g} s of packets in the "
          f"state record, {R['state_bytes'] / 1024:.0f} KiB). Architectures: core.architectures; "
          "passivity: core.passivity; analysis: core.delay_analysis.", "",
          "### Critical delay of a contact, linearised vs nonlinear", "",
@@ -261,20 +262,6 @@ def markdown(R: dict) -> str:
     return "\n".join(L)
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, np.bool_):
-        return bool(x)
-    return x
-
-
 def main(argv=None) -> int:
     """`python -m app.report_delay --out DIR`: the delay section on its own."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -282,8 +269,10 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     a = ap.parse_args(argv)
     out = Path(a.out)
+    from .reproduce import jsonable  # (reproduce imports this module: not at the top)
+
     res, md = section({"quick": a.quick}, out)
-    (out / "delay.json").write_text(json.dumps(_jsonable(res), indent=1, allow_nan=False))
+    (out / "delay.json").write_text(json.dumps(jsonable(res), indent=1, allow_nan=False))
     (out / "delay.md").write_text(md)
     print(f"wrote {out}/delay.md, delay.json, {res['png']} in {res['runtime_s']:.0f} s", file=sys.stderr)
     return 0

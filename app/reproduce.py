@@ -270,11 +270,13 @@ def roots(cfg, outdir: Path, prog: Progress) -> dict:
 
 
 # -- all --------------------------------------------------------------------------------------------
-def _jsonable(x):
+def jsonable(x):
+    """``x`` with numpy scalars made Python numbers, complex numbers [re, im], tuples
+    lists and non-finite floats None: what json.dumps(allow_nan=False) accepts."""
     if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
+        return {str(k): jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
+        return [jsonable(v) for v in x]
     if isinstance(x, (float, np.floating)):
         return float(x) if math.isfinite(x) else None
     if isinstance(x, (bool, np.bool_)):
@@ -282,7 +284,7 @@ def _jsonable(x):
     if isinstance(x, np.integer):
         return int(x)
     if isinstance(x, complex):
-        return _jsonable(_c(x))
+        return jsonable(_c(x))
     return x
 
 
@@ -326,7 +328,7 @@ def run(out="reproduction", readme: str | None = "auto") -> int:
     R = compute(outdir, prog)
     R["runtime_s"] = time.perf_counter() - t0
     R["cpu_s"] = time.process_time() - c0  # all threads: the wall time depends on who else runs
-    saved = json.loads(json.dumps(_jsonable(R), allow_nan=False))  # everything below reads
+    saved = json.loads(json.dumps(jsonable(R), allow_nan=False))  # everything below reads
     saved["main_table"] = [{"figure": f, "quantity": q, "paper": p, "ours": o}  # what the file holds
                            for f, q, p, o in report.main_rows(saved)]
     (outdir / "results.json").write_text(json.dumps(saved, indent=1, allow_nan=False))

@@ -8,14 +8,15 @@
 // browser only starts audio from a user gesture).
 (() => {
   "use strict";
-  const SPAN_M = 0.04;                 // full stick (or trigger) travel moves the hand this far [m]
+  const SPAN_M = 0.08;                 // full stick (or trigger) travel moves the hand this far [m]
+                                       // (a scenario's contact is within it from the start)
   const YANK_QUIET = 10, YANK_FULL = 1e3;  // N/s: the click's loudness goes with log10(yank)
                                            // between these (a hammer blow on the nail: ~200 N/s)
   const DEAD_ZONE = 0.15;              // stick or trigger travel that means "the user moved it"
   const state = {
     ws: null, sound: false, volume: 0.5, pad: true, padInput: "stick", fullScaleN: 50,
     audio: null, hum: null, humGain: null, padActive: false, padIdleSince: 0, grabX: 0,
-    latencies: [], rumbles: [], last: null, status: {},
+    latencies: [], transits: [], rumbles: [], last: null, status: {}, spanM: SPAN_M,
   };
   window.__feel = state;  // for tests and the curious
 
@@ -193,6 +194,9 @@
       const msg = JSON.parse(e.data);
       if (msg.error) { say("server", msg.error); return; }
       state.last = msg;
+      // the message's own way from the server's clock to this page's handler (part of the latency)
+      state.transits.push(performance.timeOrigin + performance.now() - msg.wall_ms);
+      if (state.transits.length > 600) state.transits.shift();
       sound(msg);
       rumble(msg);
     };

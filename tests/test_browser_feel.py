@@ -86,8 +86,10 @@ def test_the_stick_moves_the_master_at_the_frame_rate(server, page):
     c.post("/api/reset")
     time.sleep(0.5)
     x0 = state(server)["x_m"]
-    stick(pg, 0.5)  # half the stick: half of feel.js's 40 mm span, from where the master was
-    assert wait_for(lambda: abs(state(server)["x_m"] - (x0 + 0.02)) < 1e-3), state(server)["x_m"]
+    span = pg.evaluate("window.__feel.spanM")
+    assert span > 0.05  # full stick reaches a scenario's contact from the start
+    stick(pg, 0.5)  # half the stick: half of feel.js's span, from where the master was
+    assert wait_for(lambda: abs(state(server)["x_m"] - (x0 + 0.5 * span)) < 1e-3), state(server)["x_m"]
     # a stick in motion sends a target every animation frame, not at the mouse's 20 Hz
     pg.evaluate("window.__sweep = setInterval(() => { window.__pad.axes[0] = "
                 "0.3 + 0.2 * Math.sin(performance.now() / 100); }, 5)")
@@ -123,7 +125,7 @@ def test_free_motion_rumbles_nothing_and_contact_rumbles_with_the_force(server, 
     c.post("/api/reset")
     time.sleep(0.5)
     mags = []
-    for u in (0.25, 0.75):
+    for u in (0.15, 0.45):
         pg.evaluate("window.__rumbleCalls.length = 0")
         stick(pg, u)
         time.sleep(1.5)

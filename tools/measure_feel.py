@@ -2,7 +2,7 @@
 in the simulation to its click, and the runner's timing with sound and gamepad on
 against off, interleaved in one session (figures printed, nothing asserted).
 
-    .venv/bin/python tools/measure_feel.py [--seconds 30] [--rounds 2] [--json]
+    .venv/bin/python tools/measure_feel.py [--seconds 30] [--rounds 2] [--no-scene] [--json]
 
 Starts `yanksim serve` (nail scenario), opens the app's page in Debian's headless
 Chromium with the real WebAudio (autoplay allowed, so no gesture is needed) and a
@@ -15,7 +15,10 @@ recording the rumble calls. Phases, alternated ``--rounds`` times:
 Latency: feel.js's own measure per click, (page clock now + the AudioContext's
 baseLatency + outputLatency) - the wall-clock instant the real-time simulation was due
 at the contact (app.feel). Runner: simulated seconds per wall second, the runner's
-real-time factor, late chunks, and the server's CPU, per phase.
+real-time factor, late chunks, and the server's CPU, per phase. The page also records
+each feed message's transit (server clock when sent to page clock when handled), the
+part of the latency the page's own event loop adds; ``--no-scene`` blocks the viser
+scene, whose software WebGL shares the page's renderer on a machine without a GPU.
 """
 
 from __future__ import annotations
@@ -50,15 +53,22 @@ def pct(v, q):
     return v[min(len(v) - 1, int(q * len(v)))] if v else float("nan")
 
 
+def sound(pg, on: bool) -> None:
+    """The Feel menu's sound box, as a change event (autoplay is allowed: no gesture needed)."""
+    pg.evaluate(f"(() => {{ const b = document.getElementById('feel-sound'); b.checked = {str(on).lower()}; "
+                "b.dispatchEvent(new Event('change')); })()")
+
+
 def phase(srv, pg, on: bool, seconds: float) -> dict:
     c = srv.client
     if on:
         c.put("/api/operator", json={"kind": "hand"})
-        pg.evaluate("window.__padOn = true; window.__feel.latencies.length = 0")
-        pg.locator("#feel-sound").check()
+        pg.evaluate("window.__padOn = true; window.__feel.latencies.length = 0; "
+                    "window.__feel.transits.length = 0")
+        sound(pg, True)
     else:
         pg.evaluate("window.__padOn = false")
-        pg.locator("#feel-sound").uncheck()
+        sound(pg, False)
         time.sleep(1.2)  # the pad lets go of the hand
         c.put("/api/operator", json={"kind": "hammer"})
     time.sleep(2.0)
@@ -73,11 +83,13 @@ def phase(srv, pg, on: bool, seconds: float) -> dict:
            "rumble_calls_per_s": (pg.evaluate("window.__rumbleCalls.length") - n0) / wall}
     if on:
         lat = pg.evaluate("window.__feel.latencies.slice()")
+        tr = pg.evaluate("window.__feel.transits.slice()")
         audio = pg.evaluate("window.__feel.audio ? [window.__feel.audio.baseLatency || 0, "
                             "window.__feel.audio.outputLatency || 0] : null")
         out.update({"clicks": len(lat), "latency_ms_median": pct(lat, 0.5),
                     "latency_ms_p95": pct(lat, 0.95), "latency_ms_max": max(lat) if lat else float("nan"),
-                    "audio_base_output_latency_s": audio})
+                    "audio_base_output_latency_s": audio, "message_transit_ms_median": pct(tr, 0.5),
+                    "message_transit_ms_p95": pct(tr, 0.95)})
     return out
 
 
@@ -86,6 +98,8 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--no-scene", action="store_true",
+                    help="block the viser scene (its software WebGL shares the page's renderer)")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -97,6 +111,10 @@ def main() -> int:
                                    args=[*CHROMIUM_ARGS, "--autoplay-policy=no-user-gesture-required"])
             ctx = b.new_context(viewport={"width": 1400, "height": 900})
             ctx.add_init_script(PAD)
+            if a.no_scene:
+                port = srv.client.get("/api/health").json()["viser_port"]
+                ctx.route(f"http://127.0.0.1:{port}/**", lambda route: route.abort())
+            out["scene"] = not a.no_scene
             pg = ctx.new_page()
             pg.goto(srv.url + "/")
             pg.wait_for_function("window.__feel && window.__feel.last !== null", timeout=60_000)
