@@ -97,6 +97,9 @@ class PlantParams(_Rules):
     force_limit_N: actuator saturation of k_n * i_ref. encoder_m: encoder resolution.
     velocity_cutoff_radps: pseudo-derivative cut-off g_v of v = g_v s/(s+g_v) x.
     x_min_m, x_max_m: end stops (stiff spring-dampers) at the ends of travel.
+    load_N: a constant external load, part of f_e in eq. (6) (against +x, so the RFOB
+    sees it as reaction force); 0 by default. core.transparency perturbs it to inject
+    the external force of a port.
     """
 
     mass_kg: float = 0.3
@@ -115,12 +118,13 @@ class PlantParams(_Rules):
     x_max_m: float = 0.15
     stop_stiffness_Npm: float = 1e5
     stop_damping_Nspm: float = 50.0
+    load_N: float = 0.0
 
     RULES: ClassVar = {
         "positive": ("mass_kg", "mass_n_kg", "force_constant_NpA", "force_constant_n_NpA",
                      "force_limit_N", "encoder_m", "stop_stiffness_Npm"),
         "nonneg": ("viscous_Nspm", "viscous_n_Nspm", "coulomb_N", "coulomb_n_N", "stop_damping_Nspm"),
-        "finite": ("gravity_mps2", "x_min_m", "x_max_m"),
+        "finite": ("gravity_mps2", "x_min_m", "x_max_m", "load_N"),
         "nyquist": ("velocity_cutoff_radps",),
     }
 

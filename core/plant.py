@@ -61,7 +61,7 @@ def end_stop_force(x, v, xmin, xmax, k, d):
 def acceleration(x, v, u_true, f_e, pp):
     """x'' of eq. (1) with the load force of eq. (6); u_true = k_t i, f_e against +x."""
     m = pp.mass_kg
-    f_l = (friction(v, pp.viscous_Nspm, pp.coulomb_N) - m * pp.gravity_mps2 + f_e
+    f_l = (friction(v, pp.viscous_Nspm, pp.coulomb_N) - m * pp.gravity_mps2 + f_e + pp.load_N
            + end_stop_force(x, v, pp.x_min_m, pp.x_max_m, pp.stop_stiffness_Npm, pp.stop_damping_Nspm))
     return (u_true - f_l) / m
 

@@ -1,0 +1,106 @@
+"""core.transparency: the hybrid matrix and Z_t of the linearised sampled loop, checked
+against the nonlinear simulation (core.impedance_measurement) and closed forms."""
+
+import math
+
+import numpy as np
+import pytest
+
+import core
+from core import transparency as TR
+from core.impedance_measurement import measure
+from core.params import SimParams
+
+CHECK_DELAY_S = 0.001
+CHECK_WALL = {"wall_stiffness_Npm": 2000.0, "wall_damping_Nspm": 20.0}
+
+
+def agreement(params):
+    """(max |dB|, max |deg|, frequencies above the encoder's resolution, measurement)."""
+    m = measure(params, "wall")
+    tr = TR.transparency(params, m.frequencies_hz, "wall")
+    assert tr.ok and not m.fault and not m.contact_lost
+    above = m.counts >= 1.0
+    ratio = m.Z_t[above] / tr.Z_t[above]
+    return (float(np.max(np.abs(20 * np.log10(np.abs(ratio))))),
+            float(np.max(np.abs(np.degrees(np.angle(ratio))))), int(np.sum(above)), m)
+
+
+@pytest.mark.parametrize("delay_s", [0.0, CHECK_DELAY_S])
+@pytest.mark.parametrize("arch", core.ARCHITECTURES)
+def test_transmitted_impedance_matches_the_nonlinear_simulation(arch, delay_s):
+    p = SimParams().replace(architecture=arch, delay_s=delay_s, **CHECK_WALL)
+    db, deg, n_above, m = agreement(p)
+    assert n_above >= 8 and m.frequencies_hz.min() <= 0.5 and m.frequencies_hz.max() >= 100.0
+    assert db <= 1.0 and deg <= 5.0, (db, deg)
+
+
+def test_the_delay_is_in_the_model():
+    """The same loop with and without the channel's delay: the model must move with it
+    (otherwise the delayed check above would pass by the delay not mattering)."""
+    p0 = SimParams().replace(architecture="four-channel", **CHECK_WALL)
+    f = [10.0, 35.0, 50.0]
+    z0 = TR.transparency(p0, f, "wall").Z_t
+    z1 = TR.transparency(p0.replace(delay_s=0.005), f, "wall").Z_t
+    assert np.max(np.abs(20 * np.log10(np.abs(z1 / z0)))) > 3.0
+
+
+def test_static_transparency_and_the_devices_mass_above_the_loop():
+    """Every architecture transmits force and velocity statically (h12 = 1, h21 = -1 at
+    0.5 Hz, within 2 %), and far above its bandwidth the operator pushes the master's
+    mass alone: |h11| -> w m_master (within 10 % at 2 kHz)."""
+    for arch in core.ARCHITECTURES:
+        tr = TR.transparency(SimParams().replace(architecture=arch), [0.5, 2000.0], "free")
+        assert abs(tr.H[0, 0, 1] - 1) < 0.02 and abs(tr.H[0, 1, 0] + 1) < 0.02, arch
+        w = 2 * math.pi * 2000.0
+        assert abs(abs(tr.H[1, 0, 0]) / (w * 0.3) - 1) < 0.1, (arch, tr.H[1, 0, 0])
+        assert np.allclose(tr.Z_t, tr.H[:, 0, 0])  # free space: Z_t = h11
+
+
+def test_hybrid_matrix_of_a_rigid_rod_and_llewellyn():
+    """A rigid mass M between the ports: Y = [[1, -1], [1, -1]] / (jwM) gives H =
+    [[jwM, 1], [-1, 0]] (lossless: eta = 1, the edge of absolute stability); a series
+    damper R > 0 is passive (stable), a negative one is not."""
+    w, M = 10.0, 0.6
+    Y = np.array([[1, -1], [1, -1]]) / (1j * w * M)
+    H = TR.hybrid_from_admittance(Y[None])[0]
+    assert np.allclose(H, [[1j * w * M, 1], [-1, 0]])
+    Hr = np.array([[[5.0 + 1j, 1], [-1, 0]], [[-5.0 + 1j, 1], [-1, 0]]])
+    assert list(TR.absolutely_stable(Hr)) == [True, False]
+    assert np.isclose(TR.llewellyn_eta(Hr)[0], 1.0)
+    Ze = 7.0 + 3j
+    assert np.isclose(TR.transmitted_impedance(H, Ze), 1j * w * M + Ze)  # a rod adds its mass
+
+
+def test_load_is_an_external_force_the_rfob_sees():
+    """PlantParams.load_N enters eq. (6) as part of f_e (against +x): a load of -1.5 N on
+    the master is the constant operator's +1.5 N push, sample for sample, RFOB included;
+    on the slave it is read by the slave's RFOB."""
+    a = core.simulate("free", duration=0.2, operator="constant", constant_force_N=1.5)
+    b = core.simulate("free", duration=0.2, operator="none", **{"master.load_N": -1.5})
+    assert np.allclose(a.x_m, b.x_m, rtol=0, atol=1e-12) and np.allclose(a.f_m, b.f_m, rtol=0, atol=1e-9)
+    assert np.ptp(a.x_m) > 1e-3 and a.f_m[-1] < -1.0  # it moved, and the RFOB felt the push
+    s = core.simulate("free", duration=0.2, operator="none", **{"slave.load_N": 1.5})
+    assert s.f_s[-1] > 1.0 and np.ptp(s.x_s) > 1e-3
+
+
+def test_bad_input_is_refused_by_name():
+    p = SimParams()
+    with pytest.raises(ValueError, match=r"frequencies=.*\(0, 5000\) Hz"):
+        TR.transparency(p, [0.0, 10.0])
+    with pytest.raises(ValueError, match=r"frequencies="):
+        TR.transparency(p, [6000.0])
+    with pytest.raises(ValueError, match=r"environment='nail'"):
+        TR.transparency(p, [1.0], "nail")
+    with pytest.raises(ValueError, match=r"stiffness_Npm=-1"):
+        TR.transparency(p, [1.0], ("wall", -1.0, 0.0))
+    with pytest.raises(ValueError, match=r"load_N=nan"):
+        p.replace(**{"slave.load_N": float("nan")})
+
+
+def test_no_equilibrium_is_nan_not_a_number():
+    """A constant load on a free device has no rest equilibrium: the linearisation says
+    so and every cell is NaN."""
+    tr = TR.transparency(SimParams().replace(**{"master.load_N": 1.0}), [1.0, 10.0], "free")
+    assert not tr.ok and tr.residual > TR.MAX_RESIDUAL
+    assert np.all(np.isnan(tr.Z_t)) and not np.any(tr.llewellyn)
