@@ -170,6 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     from . import sweep_cli  # `yanksim sweep` lives in its own module
 
     sweep_cli.add_parser(sub)
+    from . import transparency_cli  # `yanksim transparency` (issue 13)
+
+    transparency_cli.add_parser(sub)
     return p
 
 

@@ -472,6 +472,9 @@ def markdown(R) -> str:
         L += sec(R)
         if L[-1] != "":
             L.append("")
+    if "transparency" in R:  # issue 13, app.report_transparency
+        from app.report_transparency import markdown as transparency_md
+        L += transparency_md(R["transparency"]).splitlines() + [""]
     return "\n".join(L)
 
 

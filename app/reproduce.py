@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 import core
+from app import report_transparency
 from core import contact_modes, drags, experiment1, experiment2, force_loop, motion_control
 from core import linearize as L
 from core.controller import error_roots
@@ -295,10 +296,12 @@ def compute(outdir: Path, prog: Progress | None = None) -> dict:
     R["contact"] = contact(cfg, outdir, prog)
     R["drag"] = drag(cfg, outdir, prog)
     R["roots"] = roots(cfg, outdir, prog)
+    R["transparency"] = report_transparency.section(cfg, outdir)[0]  # issue 13: Z_t check, Z-width
+    prog.step("transparency, Z-width atlas")
     return R
 
 
-STEPS = 14
+STEPS = 15
 
 
 def readme_path(out: Path) -> Path | None:

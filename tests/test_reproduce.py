@@ -36,7 +36,7 @@ def test_files_are_written(full):
     out, R = full
     pngs = sorted(p.name for p in out.glob("*.png"))
     want = [R["fig2"]["png"], R["exp1"]["png"], *R["exp2"]["png"], R["contact"]["png"], R["drag"]["png"],
-            R["roots"]["png"]]
+            R["roots"]["png"], *R["transparency"]["png"]]
     assert sorted(want) == pngs and all((out / p).stat().st_size > 5000 for p in pngs)
     assert (out / "results.md").read_text() == report.markdown(R)
 

@@ -104,3 +104,33 @@ def test_no_equilibrium_is_nan_not_a_number():
     tr = TR.transparency(SimParams().replace(**{"master.load_N": 1.0}), [1.0, 10.0], "free")
     assert not tr.ok and tr.residual > TR.MAX_RESIDUAL
     assert np.all(np.isnan(tr.Z_t)) and not np.any(tr.llewellyn)
+
+
+def test_cli_writes_the_plots_and_numbers(tmp_path):
+    import json
+
+    from app.cli import main
+
+    out = tmp_path / "tr"
+    assert main(["transparency", "--architecture", "position-position", "--set", "delay_s=0.002",
+                 "--points", "20", "--out", str(out)]) == 0
+    d = json.loads((out / "transparency.json").read_text())
+    assert d["architecture"] == "position-position" and d["delay_s"] == pytest.approx(0.002) and d["ok"]
+    want = TR.transparency(SimParams().replace(architecture="position-position", delay_s=0.002),
+                           TR.frequency_grid(0.5, 1000.0, 20), "wall")
+    assert np.allclose(d["Z_t_db"], want.magnitude_db())
+    assert (out / "transparency.png").stat().st_size > 10_000
+    assert len((out / "transparency.csv").read_text().splitlines()) == 21
+    assert main(["transparency", "--set", "w2=-1", "--out", str(out)]) == 2  # refused by its rule
+
+
+def test_zwidth_linear_critical_delay_matches_the_simulation():
+    """One Z-width point: the linear critical delay of the acceleration PD loop on the steel
+    wall within a period of the nonlinear simulation's first unstable delay, and a
+    force-position point unstable without delay in both."""
+    from core import zwidth
+
+    c = zwidth.check_points(points=((("acceleration", "PD", 1.0), 1e5), (("force-position", "PD", 1.0), 1e5)))
+    a, fp = c
+    assert a["verified"] and abs(a["linear_periods"] - a["nonlinear_unstable"]) <= 1.0
+    assert fp["linear_delay_s"] == 0.0 and fp["nonlinear_unstable"] == 0
