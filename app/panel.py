@@ -25,6 +25,7 @@ from core.envelope import minmax_envelope
 from .downloads import send_csv
 from .runner import SPEED_RANGE, Runner
 from .panel_channel import add_channel_folder
+from .panel_transparency import add_transparency_tab
 
 log = logging.getLogger("yanksim.panel")
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
@@ -157,6 +158,7 @@ class Panel:
         self._wire()
         self.sync(force=True)
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
+        self.transparency = add_transparency_tab(self)  # Z_t and Z-width, live (app.panel_transparency)
 
     # -- charts --------------------------------------------------------------------------
     def _make_charts(self) -> dict:

@@ -30,10 +30,11 @@ import math
 import numpy as np
 
 from .contact_modes import scaled_filter
-from .delay_analysis import broken_loop, linear_critical_delay, nonlinear_critical_delay
+from .delay_analysis import broken_loop, linear_critical_delay, nonlinear_critical_delay, unstable_roots
 from .scenarios import Scenario
 
 PRELOAD_N = 3.0
+MAX_DELAY_S = 0.02  # the atlas's longest delay of interest (its columns go to 10 ms)
 # (architecture, force control, yank-filter bandwidth scale): the filter matters only to
 # the acceleration architecture in PD (the only law that reads the yank)
 ROWS = (("acceleration", "PD", 1.0), ("acceleration", "PD", 3.0), ("acceleration", "PD", 10.0),
@@ -58,25 +59,74 @@ def point_setup(params, architecture: str, force_control: str, scale: float, k: 
 
 
 def critical_delay(params, architecture="acceleration", force_control="PD", scale=1.0,
-                   k=1e5, d=20.0) -> dict:
+                   k=1e5, d=20.0, max_delay_s: float = MAX_DELAY_S) -> dict:
     """The linear critical one-way delay of one point [s] (module doc), with its report:
-    {"delay_s", "periods", "omega_radps", "verified", "converged", "residual"}; delay_s is
-    0.0 when unstable without delay, inf when stable for every delay, NaN if unverified."""
+    {"delay_s", "periods", "omega_radps", "verified", "converged", "residual", "beyond"}.
+    delay_s is 0.0 when unstable without delay, inf when the loop gain stays below 1 (stable
+    for every delay), NaN if unverified; a first crossing beyond ``max_delay_s`` is
+    reported as max_delay_s with ``beyond`` True (stable at every delay up to it, checked
+    by the root count there), since the atlas asks nothing longer.
+
+    The equilibrium: Newton from the static penetration; if that does not converge (a
+    fast filter's states), again after the loop has run 0.3 s from it."""
     p, sc = point_setup(params, architecture, force_control, scale, k, d)
     T = p.T_s
     loop = broken_loop(p, sc, settle_s=5 * T)
+    if not loop.converged:
+        loop = broken_loop(p, sc, settle_s=0.3, iters=12)
     c = linear_critical_delay(loop, n_grid=1500)
-    ok = bool(c.verified)
+    d_cap = int(math.floor(max_delay_s / T))
+    beyond = False
+    if c.d_int == 0:
+        ok, delay = bool(c.verified), 0.0
+    elif not math.isfinite(c.d_real):
+        ok, delay = bool(c.verified), math.inf
+    elif c.d_real > d_cap:
+        n_cap, reliable = unstable_roots(loop, d_cap)
+        ok, delay, beyond = bool(loop.converged and reliable and c.roots_below >= 0 and n_cap == 0), \
+            d_cap * T, True
+    else:
+        ok, delay = bool(c.verified), c.d_real * T
+    method = "crossing"
+    if not ok and loop.converged:
+        # the crossing search missed a narrow band of loop gain above 1 (its root counts
+        # disagree): count the roots instead, bisecting on whole periods up to the cap
+        method = "count"
+        ok, first = _first_unstable(loop, d_cap)
+        if ok:
+            delay, beyond = (d_cap * T, True) if first < 0 else (first * T, False)
     if not ok:
         delay = math.nan
-    elif c.d_int == 0:
-        delay = 0.0
-    elif not math.isfinite(c.d_real):
-        delay = math.inf
-    else:
-        delay = c.d_real * T
-    return {"delay_s": delay, "periods": c.d_real if ok else math.nan, "omega_radps": float(c.omega_radps),
-            "verified": ok, "converged": bool(loop.converged), "residual": float(loop.residual)}
+    return {"delay_s": delay, "method": method,
+            "periods": delay / T if ok and math.isfinite(delay) else math.nan,
+            "omega_radps": float(c.omega_radps), "verified": ok, "converged": bool(loop.converged),
+            "residual": float(loop.residual), "beyond": beyond}
+
+
+def _first_unstable(loop, d_cap: int) -> tuple[bool, int]:
+    """(reliable, the first whole delay in [0, d_cap] with roots outside the unit circle,
+    -1 if none was found): the argument principle's count at 0, 1, 2, 4, ... d_cap, then
+    bisection between the last stable and the first unstable of those."""
+    lo, d = -1, 0
+    while True:
+        n, ok = unstable_roots(loop, d)
+        if not ok:
+            return False, -1
+        if n > 0:
+            break
+        if d >= d_cap:
+            return True, -1
+        lo, d = d, min(d_cap, max(1, 2 * d))
+    if lo < 0:
+        return True, 0
+    hi = d
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        n, ok = unstable_roots(loop, mid)
+        if not ok:
+            return False, -1
+        lo, hi = (lo, mid) if n > 0 else (mid, hi)
+    return True, hi
 
 
 def atlas(params=None, rows=ROWS, stiffnesses=STIFFNESSES_NPM, dampings=(20.0,)) -> list[dict]:
@@ -110,10 +160,12 @@ def stable_range(points, delay_s: float) -> tuple[float, float]:
 
 def check_points(params=None, points=((("acceleration", "PD", 1.0), 1e5), (("acceleration", "P", 1.0), 1e5),
                                       (("force-position", "PD", 1.0), 1e3),
-                                      (("four-channel", "PD", 1.0), 1e5)),
+                                      (("four-channel", "PD", 1.0), 1e4), (("four-channel", "PD", 1.0), 1e5)),
                  d: float = 20.0) -> list[dict]:
     """At each ((architecture, force control, scale), k): the linear critical delay and the
-    nonlinear simulation's bracket (last stable / first unstable delay, in periods)."""
+    nonlinear simulation's bracket (last stable / first unstable delay, in periods). The
+    four-channel loop on 1e4 N/m is one whose crossing search misses a narrow band of loop
+    gain just above 1, so its root counts decide (``method`` "count")."""
     from .params import SimParams
 
     base = params if params is not None else SimParams()
@@ -125,7 +177,7 @@ def check_points(params=None, points=((("acceleration", "PD", 1.0), 1e5), (("acc
         T = p.T_s
         out.append({"architecture": arch, "force_control": fc, "filter_scale": sc, "k_Npm": float(k),
                     "d_Nspm": float(d), "linear_delay_s": lin["delay_s"], "linear_periods": lin["periods"],
-                    "verified": lin["verified"], "nonlinear_stable": nl.stable,
+                    "verified": lin["verified"], "method": lin["method"], "nonlinear_stable": nl.stable,
                     "nonlinear_unstable": nl.unstable,
                     "nonlinear_delay_s": nl.unstable * T if nl.unstable >= 0 else math.inf})
     return out

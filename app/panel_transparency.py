@@ -1,0 +1,324 @@
+"""The "Transparency" tab of the control panel: the impedance the operator feels, live.
+
+A Bode chart of |Z_t| (what the operator feels through the teleoperator) against |Z_e|
+(the environment the slave meets), their phases, and a small Z-width atlas: the linear
+critical one-way delay of the current settings against wall stiffness, with markers
+where the current stiffness and delay are and where the critical delay at that
+stiffness lies. Everything comes from core.transparency and core.zwidth for the
+parameters in use: a gain, the filter, the architecture, the delay or the environment
+changes them.
+
+The computing happens in two worker processes (:class:`TransparencyWorker`; a thread
+would take the GIL from the runner for a linearisation's Python loops: measured, the
+runner's real-time factor fell to 0.89 on a loaded machine), one for the Bode chart and
+the marker, one for the atlas curve (the slow part, ~0.4 s a point, which would otherwise
+hold up the next chart), each with the latest-request-wins rule: requests waiting when
+one ends are dropped but the newest, and a curve is abandoned as soon as a newer request
+waits. The runner thread and viser's event loop never wait for it: the panel's refresh
+(the viewer's frame thread) sends the parameters down a pipe and draws the newest result
+the receiving threads have put down. For each request: the Bode chart (one
+linearisation, ~25 ms of CPU) then the critical delay at the current stiffness (the atlas
+marker, ~0.4 s of CPU) in one lane, the curve point by point in the other.
+
+:func:`add_transparency_tab` builds it into a :class:`app.panel.Panel` (a tab beside the
+live charts) and chains its refresh into the panel's ``update_charts``: one line in the
+panel.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import multiprocessing as mp
+import threading
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+import viser.uplot as uplot
+
+log = logging.getLogger("yanksim.panel")
+FREQUENCIES_HZ = np.geomspace(0.5, 1000.0, 120)
+ATLAS_STIFFNESSES = (1e2, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6)
+DELAY_CAP_S = 0.55  # the channel's buffer: "stable for every delay" is drawn here
+NICE = 5  # the workers' priority below the server's (0): 10 starved them on a loaded machine
+DELAY_FLOOR_S = 1e-5  # 0 (unstable without delay, or no delay) is drawn here on the log axis
+
+
+def environment_for(params, scenario_environment: str):
+    """The linear environment the slave meets in a scenario: the wall (its stiffness and
+    damping), the spring, the nail's contact spring-damper, or free space."""
+    from core.transparency import Environment
+
+    e = params.environment
+    if scenario_environment == "wall":
+        return Environment("wall", e.wall_stiffness_Npm, e.wall_damping_Nspm)
+    if scenario_environment == "spring":
+        return Environment("spring", e.spring_stiffness_Npm)
+    if scenario_environment == "nail":
+        return Environment("wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)
+    return Environment("free")
+
+
+@dataclass(frozen=True)
+class Bode:
+    """One computed Bode chart: for ``request`` (a counter), the Transparency result and
+    the seconds from the request to its end."""
+
+    request: int
+    result: object
+    latency_s: float
+    stable: int
+
+
+@dataclass(frozen=True)
+class Atlas:
+    """The atlas of one request: stiffness of the marker, its delay, the critical delay at
+    it (s; NaN unverified), the curve's points so far [(k, critical delay)], the seconds
+    from the request to the marker."""
+
+    request: int
+    k_Npm: float
+    delay_s: float
+    critical_s: float
+    curve: tuple
+    marker_latency_s: float
+
+
+def _compute(conn, lane, req, t0, params, env, k) -> None:
+    """One request's stages in one lane, each sent back as soon as it is done; it stops as
+    soon as a newer request waits in ``conn``. Lane "fast": the Bode chart, then the
+    critical delay at the current stiffness (the marker); lane "curve": the atlas curve,
+    point by point."""
+    from core import zwidth
+    from core.transparency import transparency
+
+    arch, fc = params.channel.architecture, params.controller.force_control
+    d_env = env.damping_Nspm if env.kind == "wall" else params.environment.wall_damping_Nspm
+    delay = round(params.channel.delay_s / params.T_s) * params.T_s
+    if lane == "fast":
+        tr = transparency(params, FREQUENCIES_HZ, env)
+        conn.send(("bode", Bode(req, tr, time.monotonic() - t0, int(np.sum(tr.llewellyn)))))
+        if conn.poll():
+            return
+        crit = zwidth.critical_delay(params, arch, fc, 1.0, k, d_env)["delay_s"]
+        conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0)))
+        return
+    curve = []
+    for kk in ATLAS_STIFFNESSES:
+        if conn.poll():
+            return
+        curve.append((kk, zwidth.critical_delay(params, arch, fc, 1.0, kk, d_env)["delay_s"]))
+        conn.send(("curve", (req, tuple(curve))))
+
+
+def _serve(conn, lane: str) -> None:
+    """A worker process: take the newest request, compute its lane, repeat; exit when the
+    panel's end of the pipe closes or sends None."""
+    import contextlib
+    import os
+
+    with contextlib.suppress(OSError):
+        os.nice(NICE)  # the runner's real-time work goes first when the cores are busy
+    while True:
+        try:
+            job = conn.recv()
+            while conn.poll():  # latest request wins
+                job = conn.recv()
+        except (EOFError, OSError):
+            return
+        if job is None:
+            return
+        try:
+            _compute(conn, lane, *job)
+        except (EOFError, OSError, BrokenPipeError):
+            return
+        except Exception as e:  # report and wait for the next request
+            with contextlib.suppress(Exception):
+                conn.send(("error", repr(e)))
+
+
+class TransparencyWorker:
+    """Computes in two worker processes (no share of the runner's GIL), one for the Bode
+    chart and the marker, one for the slow atlas curve, so a curve in progress never
+    delays the next chart; :meth:`submit` never blocks and the newest request wins.
+    Threads receive the results."""
+
+    def __init__(self):
+        ctx = mp.get_context("spawn")  # a fresh interpreter: the server's threads are not forked
+        self._lock = threading.Lock()
+        self._requests = 0
+        self.bode: Bode | None = None
+        self.atlas: Atlas | None = None
+        self._curve: tuple = (0, ())
+        self.errors = 0
+        self._lanes = []
+        for lane in ("fast", "curve"):
+            conn, child = ctx.Pipe()
+            proc = ctx.Process(target=_serve, args=(child, lane), name=f"yanksim-transparency-{lane}",
+                               daemon=True)
+            proc.start()
+            child.close()
+            rx = threading.Thread(target=self._receive, args=(conn,), name=f"yanksim-transparency-{lane}-rx",
+                                  daemon=True)
+            rx.start()
+            self._lanes.append((conn, proc))
+
+    def submit(self, params, environment, k_Npm: float) -> int:
+        """Ask for the charts of ``params`` (a SimParams) closed by ``environment``, the atlas
+        marker at stiffness ``k_Npm``; returns the request's number."""
+        with self._lock:
+            self._requests += 1
+            job = (self._requests, time.monotonic(), params, environment, float(k_Npm))
+            for conn, _ in self._lanes:
+                try:
+                    conn.send(job)
+                except (OSError, ValueError):
+                    self.errors += 1
+            return self._requests
+
+    def _receive(self, conn) -> None:
+        while True:
+            try:
+                kind, value = conn.recv()
+            except (EOFError, OSError, TypeError, ValueError):
+                return
+            with self._lock:
+                if kind == "bode":
+                    self.bode = value
+                elif kind == "marker":
+                    c = self._curve
+                    self.atlas = dataclasses.replace(value, curve=c[1] if c[0] == value.request else ())
+                elif kind == "curve":
+                    self._curve = value
+                    a = self.atlas
+                    if a is not None and a.request == value[0]:
+                        self.atlas = dataclasses.replace(a, curve=value[1])
+                else:
+                    self.errors += 1
+                    log.warning("transparency computation failed: %s", value)
+
+    def stop(self) -> None:
+        """End the worker processes (within ~2 s)."""
+        for conn, _ in self._lanes:
+            with self._lock:
+                try:
+                    conn.send(None)
+                except (OSError, ValueError):
+                    pass
+        for conn, proc in self._lanes:
+            proc.join(2.0)
+            if proc.is_alive():
+                proc.terminate()
+                proc.join(1.0)
+            conn.close()
+
+
+def _shown(d: float) -> float:
+    """A delay [s] as drawn on the log axis [ms]."""
+    if math.isnan(d):
+        return math.nan
+    return 1e3 * min(DELAY_CAP_S, max(DELAY_FLOOR_S, d))
+
+
+class TransparencyTab:
+    """The tab's charts, fed from a :class:`TransparencyWorker`."""
+
+    def __init__(self, panel):
+        self.panel, self.runner = panel, panel.runner
+        gui = panel.server.gui
+        self.worker = TransparencyWorker()
+        tab = panel.chart_panel.add_tab("Transparency", viser.Icon.WAVE_SINE)
+        log_x = uplot.Scale(time=False, distr=3, log=10)
+        zeros = tuple(np.ones(2) for _ in range(3))
+        with tab:
+            self.status = gui.add_markdown("computing...")
+            self.mag = gui.add_uplot(
+                zeros, (uplot.Series(label="f [Hz]"),
+                        uplot.Series(label="|Z_t| (felt)", stroke="#e6553a", width=2),
+                        uplot.Series(label="|Z_e| (environment)", stroke="#3a8ee6", width=1.5,
+                                     dash=(5.0, 3.0))),
+                title="|Z| [dB re 1 N s/m]: Z_t on Z_e = transparent", scales={"x": log_x}, aspect=1.8)
+            self.phase = gui.add_uplot(
+                zeros, (uplot.Series(label="f [Hz]"),
+                        uplot.Series(label="Z_t", stroke="#e6553a", width=2),
+                        uplot.Series(label="Z_e", stroke="#3a8ee6", width=1.5, dash=(5.0, 3.0))),
+                title="phase [deg]", scales={"x": log_x}, aspect=2.4)
+            self.atlas_chart = gui.add_uplot(
+                tuple(np.ones(2) for _ in range(4)),
+                (uplot.Series(label="k [N/m]"),
+                 uplot.Series(label="critical delay", stroke="#8fd14f", width=1.5,
+                              points={"show": True, "size": 6}),
+                 uplot.Series(label="you (k, delay)", stroke="#f0d040", width=0,
+                              points={"show": True, "size": 14, "fill": "#f0d040"}),
+                 uplot.Series(label="critical at your k", stroke="#d14fc4", width=0,
+                              points={"show": True, "size": 12, "fill": "#d14fc4"})),
+                title="Z-width: stable below the curve [ms] (0.55 s: every delay)",
+                scales={"x": log_x, "y": uplot.Scale(distr=3, log=10)}, aspect=1.8)
+            self.atlas_md = gui.add_markdown("")
+        self._key = None
+        self._drawn_bode = self._drawn_atlas = None
+
+    def request_if_changed(self) -> None:
+        """Hand the current parameters to the worker if they changed (frame thread)."""
+        v = self.runner.view
+        env = environment_for(v.params, v.scenario.environment)
+        key = (v.params, env)
+        if key == self._key:
+            return
+        self._key = key
+        k = env.stiffness_Npm if env.kind != "free" else v.params.environment.wall_stiffness_Npm
+        self.worker.submit(v.params, env, k)
+
+    def update(self) -> None:
+        """Request if needed, then draw whatever newer result the worker has."""
+        self.request_if_changed()
+        b = self.worker.bode
+        if b is not None and b is not self._drawn_bode:
+            self._drawn_bode = b
+            tr = b.result
+            f = tr.frequencies_hz
+            self.mag.data = (f, np.nan_to_num(tr.magnitude_db("Z_t")), np.nan_to_num(tr.magnitude_db("Z_e")))
+            self.phase.data = (f, np.nan_to_num(tr.phase_deg("Z_t")), np.nan_to_num(tr.phase_deg("Z_e")))
+            e = tr.environment
+            where = (f"{e.kind} k = {e.stiffness_Npm:.3g} N/m, d = {e.damping_Nspm:g} N s/m"
+                     if e.kind != "free" else "free space")
+            self.status.content = (
+                f"**{tr.architecture}**, {tr.force_control}, delay {1e3 * tr.delay_s:g} ms, {where}; "
+                f"absolutely stable (Llewellyn) at {b.stable} of {len(f)} frequencies; "
+                f"{'linearisation ok' if tr.ok else 'linearisation FAILED: NaN'}; "
+                f"updated {1e3 * b.latency_s:.0f} ms after the change")
+        a = self.worker.atlas
+        if a is not None and a is not self._drawn_atlas:
+            self._drawn_atlas = a
+            ks = sorted({*ATLAS_STIFFNESSES, a.k_Npm})
+            curve = dict(a.curve)
+            y = np.array([_shown(curve[k]) if k in curve else math.nan for k in ks])
+            you = np.array([_shown(a.delay_s) if k == a.k_Npm else math.nan for k in ks])
+            crit = np.array([_shown(a.critical_s) if k == a.k_Npm else math.nan for k in ks])
+            self.atlas_chart.data = (np.array(ks, float), y, you, crit)
+            c = a.critical_s
+            cs = ("unverified" if math.isnan(c) else "unstable without delay" if c == 0 else
+                  "stable for every delay" if math.isinf(c) else f"{1e3 * c:.2f} ms")
+            self.atlas_md.content = (f"At k = {a.k_Npm:.3g} N/m, delay {1e3 * a.delay_s:g} ms: critical "
+                                     f"delay {cs} (marker {1e3 * a.marker_latency_s:.0f} ms after the "
+                                     f"change; curve {len(a.curve)}/{len(ATLAS_STIFFNESSES)} points).")
+
+
+def add_transparency_tab(panel) -> TransparencyTab:
+    """Add the Transparency tab to ``panel`` (an app.panel.Panel) and chain its refresh
+    into the panel's update_charts."""
+    tab = TransparencyTab(panel)
+    charts = panel.update_charts
+
+    def charts_and_transparency() -> None:
+        charts()
+        try:
+            tab.update()
+        except Exception:  # a chart must never stop the frame
+            log.exception("transparency tab failed")
+
+    panel.update_charts = charts_and_transparency
+    return tab
