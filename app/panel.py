@@ -26,6 +26,7 @@ from .downloads import send_csv
 from .panel_channel import add_channel_folder
 from .panel_replay import add_replay_folder
 from .runner import SPEED_RANGE, Runner
+from .panel_transparency import add_transparency_tab
 
 log = logging.getLogger("yanksim.panel")
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
@@ -159,6 +160,7 @@ class Panel:
         self.sync(force=True)
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
         self.replay = add_replay_folder(self)  # the same hand through the other mode (app.panel_replay)
+        self.transparency = add_transparency_tab(self)  # Z_t and Z-width, live (app.panel_transparency)
 
     # -- charts --------------------------------------------------------------------------
     def _make_charts(self) -> dict:

@@ -9,7 +9,7 @@ import math
 import os
 from pathlib import Path
 
-from . import report_delay
+from . import report_delay, report_transparency
 
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"
@@ -471,11 +471,17 @@ def section_delay(R) -> list[str]:
     return report_delay.markdown(R["delay"]).splitlines()
 
 
+def section_transparency(R) -> list[str]:
+    """Transparency and the Z-width atlas (app.report_transparency writes it)."""
+    return report_transparency.markdown(R["transparency"]).splitlines()
+
+
 def markdown(R) -> str:
     """results.md from the saved results."""
     L = []
     for sec in (section_header, section_main_table, section_definitions, section_fig2, section_exp1,
-                section_exp2, section_contact, section_drag, section_roots, section_delay):
+                section_exp2, section_contact, section_drag, section_roots, section_delay,
+                section_transparency):
         L += sec(R)
         if L[-1] != "":
             L.append("")

@@ -18,6 +18,8 @@ computed by core:
    reduced force loop (core.linearize, core.force_loop).
 7. Communication delay, the four architectures, TDPA and wave variables
    (core.delay_analysis; presented by app.report_delay).
+8. Transparency: Z_t against the nonlinear simulation, and the Z-width atlas
+   (core.transparency, core.zwidth; presented by app.report_transparency).
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ from core import contact_modes, drags, experiment1, experiment2, force_loop, mot
 from core import linearize as L
 from core.controller import error_roots
 
-from . import figures, report, report_delay
+from . import figures, report, report_delay, report_transparency
 
 PAPER = {
     "snr_euler": 1.428, "snr_abg": 6.849,
@@ -301,10 +303,12 @@ def compute(outdir: Path, prog: Progress | None = None) -> dict:
     R["roots"] = roots(cfg, outdir, prog)
     R["delay"] = report_delay.section(cfg, outdir)[0]
     prog.step("delay, architectures, passivity")
+    R["transparency"] = report_transparency.section(cfg, outdir)[0]  # issue 13: Z_t check, Z-width
+    prog.step("transparency, Z-width atlas")
     return R
 
 
-STEPS = 15
+STEPS = 16
 
 
 def readme_path(out: Path) -> Path | None:
