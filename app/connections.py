@@ -99,6 +99,15 @@ def guarded_h11(head_timeout_s: float = HEAD_TIMEOUT_S, max_connections: int = M
                 self._deadline.cancel()  # a complete head arrived: the request is on its way
                 self._deadline = None
 
+        def handle_websocket_upgrade(self, event) -> None:  # noqa: D102
+            # the connection becomes a websocket (another protocol object owns it now):
+            # no request head is due any more, so the deadline must not close it
+            if self._deadline is not None:
+                self._deadline.cancel()
+                self._deadline = None
+            book.leave(self)
+            super().handle_websocket_upgrade(event)
+
         def on_response_complete(self) -> None:  # noqa: D102
             super().on_response_complete()
             if not self.transport.is_closing():

@@ -2,7 +2,8 @@
 cannot do, sound and the gamepad (they need browser JavaScript, and viser's HTML
 elements run no scripts).
 
-Server to page, at ``FEED_HZ``: the contact as the page needs it to sound it and rumble
+Server to page, at ``FEED_HZ`` and at once on a contact onset (watched every
+``WATCH_S``): the contact as the page needs it to sound it and rumble
 it (``static/feel.js``):
 
 - ``f``: the true contact force on the slave now [N] (``f_env``), ``f_max``: its largest
@@ -40,6 +41,8 @@ import core
 
 log = logging.getLogger("yanksim.feel")
 FEED_HZ = 60.0
+MAX_CLIENTS = 8  # feeds at once (each copies samples at FEED_HZ): a ninth is refused
+WATCH_S = 0.004  # how often the feed looks for a contact onset (the runner's chunk period)
 HUM_WINDOW_S = 0.3
 CH = {c: i for i, c in enumerate(core.CHANNELS)}
 _TOUCH_N = 1e-9  # true force above which the slave touches
@@ -119,13 +122,28 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
     """Register ``/ws/feel`` on a FastAPI app; ``allowed(host, origin)`` decides whether a
     page's websocket may connect (the server's Host/Origin policy: HTTP middleware does
     not see websockets)."""
+    clients: set = set()
+
     @app.websocket("/ws/feel")
     async def feel(ws: WebSocket):
         """The feel feed (see app.feel): contact for sound and rumble, gamepad targets in."""
         if not allowed(ws.headers.get("host"), ws.headers.get("origin")):
             await ws.close(code=1008)
             return
-        await ws.accept()
+        if len(clients) >= MAX_CLIENTS:
+            await ws.accept()  # to say why: 1013, try again later
+            await ws.close(code=1013, reason=f"at most {MAX_CLIENTS} feel feeds at once")
+            return
+        clients.add(ws)  # counted before the first await: a burst cannot overshoot the cap
+        try:
+            await ws.accept()
+            await _serve(ws)
+        except (WebSocketDisconnect, RuntimeError):
+            pass
+        finally:
+            clients.discard(ws)
+
+    async def _serve(ws: WebSocket) -> None:
         feed = FeelFeed(runner)
 
         async def receive():
@@ -145,15 +163,23 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
 
         reader = asyncio.create_task(receive())
         try:
+            last_sent, touching = 0.0, False
             while not reader.done():
+                # a contact onset goes out at once (the runner's chunk rate), the rest at
+                # FEED_HZ: watching the latest sample costs nothing, a message a copy
+                now_touch = float(runner.view.state.get("f_env", 0.0)) > _TOUCH_N
+                onset, touching = now_touch and not touching, now_touch
+                if not onset and time.monotonic() - last_sent < 1.0 / FEED_HZ:
+                    await asyncio.sleep(WATCH_S)
+                    continue
                 try:
                     msg = await asyncio.to_thread(feed.message)
                 except Exception:  # a bug here must not silently end the feed: say it, go on
                     log.exception("feel message failed")
                     await asyncio.sleep(1.0)
                     continue
+                last_sent = time.monotonic()
                 await asyncio.wait_for(ws.send_text(json.dumps(msg)), timeout=1.0)
-                await asyncio.sleep(1.0 / FEED_HZ)
         except (WebSocketDisconnect, asyncio.TimeoutError, RuntimeError):
             pass  # a client gone, or one that stopped reading: drop it
         finally:
