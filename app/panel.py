@@ -25,8 +25,8 @@ from core.envelope import minmax_envelope
 from .downloads import send_csv
 from .panel_channel import add_channel_folder
 from .panel_replay import add_replay_folder
-from .runner import SPEED_RANGE, Runner
 from .panel_transparency import add_transparency_tab
+from .runner import SPEED_RANGE, Runner
 
 log = logging.getLogger("yanksim.panel")
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
