@@ -93,14 +93,56 @@ def phase(srv, pg, on: bool, seconds: float) -> dict:
     return out
 
 
+START, END = "<!-- feel:start -->", "<!-- feel:end -->"
+
+
+def readme_block(runs: dict[str, dict]) -> str:
+    """The README's figures from saved measurements ({label: this tool's --json output})."""
+    L = [START, "", "| measured with | phase | sim s per wall s | late chunks | server CPU [% of a core] | "
+         "contact to click, median / p95 [ms] | message transit, median / p95 [ms] | load average |",
+         "|---|---|---|---|---|---|---|---|"]
+    for label, d in runs.items():
+        load = f"{d['load_average_before'][0]:.1f} -> {d['load_average_after'][0]:.1f}"
+        for phase, f in d.items():
+            if not phase.startswith("feel"):
+                continue
+            lat = (f"{f['latency_ms_median']:.0f} / {f['latency_ms_p95']:.0f}" if f.get("clicks") else
+                   ("no clicks" if "clicks" in f else "-"))
+            tr = (f"{f['message_transit_ms_median']:.0f} / {f['message_transit_ms_p95']:.0f}"
+                  if "message_transit_ms_median" in f else "-")
+            L.append(f"| {label} | {phase} | {f['sim_over_wall']:.3f} | {f['late_chunks']} | "
+                     f"{f['server_cpu_pct_of_one_core']:.0f} | {lat} | {tr} | {load} |")
+    out = [f for d in runs.values() for k, f in d.items() if k.startswith("feel on")]
+    audio = next((f["audio_base_output_latency_s"] for f in out if f.get("audio_base_output_latency_s")), None)
+    if audio:
+        L += ["", f"The click latency includes the {1e3 * (audio[0] + audio[1]):.0f} ms the browser reports "
+              f"for its audio output (baseLatency {1e3 * audio[0]:.0f} ms + outputLatency "
+              f"{1e3 * audio[1]:.0f} ms, headless Chromium's default device)."]
+    L += ["", END]
+    return "\n".join(L)
+
+
+def write_readme(readme: str, runs: dict[str, dict]) -> None:
+    """Rewrite the block between START and END in ``readme``."""
+    text = open(readme).read()
+    i, j = text.index(START), text.index(END) + len(END)
+    open(readme, "w").write(text[:i] + readme_block(runs) + text[j:])
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
+                    help="measure nothing: rewrite README's feel block from saved --json outputs")
     ap.add_argument("--no-scene", action="store_true",
                     help="block the viser scene (its software WebGL shares the page's renderer)")
     a = ap.parse_args()
+    if a.readme:
+        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.readme[1:])}
+        write_readme(a.readme[0], runs)
+        return 0
     from playwright.sync_api import sync_playwright
 
     srv = start_server("--scenario", "nail")
