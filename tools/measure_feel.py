@@ -113,7 +113,8 @@ def readme_block(runs: dict[str, dict]) -> str:
             L.append(f"| {label} | {phase} | {f['sim_over_wall']:.3f} | {f['late_chunks']} | "
                      f"{f['server_cpu_pct_of_one_core']:.0f} | {lat} | {tr} | {load} |")
     out = [f for d in runs.values() for k, f in d.items() if k.startswith("feel on")]
-    audio = next((f["audio_base_output_latency_s"] for f in out if f.get("audio_base_output_latency_s")), None)
+    key = "audio_base_output_latency_s"
+    audio = next((f[key] for f in out if f.get(key)), None)
     if audio:
         L += ["", f"The click latency includes the {1e3 * (audio[0] + audio[1]):.0f} ms the browser reports "
               f"for its audio output (baseLatency {1e3 * audio[0]:.0f} ms + outputLatency "
