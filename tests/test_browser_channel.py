@@ -29,7 +29,7 @@ def channel(server):
 
 def choose(frame, label, option):
     """Open a dropdown of the folder and pick an option."""
-    box = frame.get_by_label(label)
+    box = frame.get_by_label(label, exact=True)
     box.scroll_into_view_if_needed()
     box.click()
     frame.get_by_role("option", name=option).click()
@@ -73,3 +73,13 @@ def test_wave_on_the_acceleration_scheme_is_refused_and_changes_nothing(server, 
     assert channel(server)["passivity"] == "off"
     choose(frame, "Passivity", "tdpa")
     assert wait_for(lambda: channel(server)["passivity"] == "tdpa")
+
+
+def test_the_twin_dropdown_sets_what_the_compare_twin_runs(server, page):
+    pg, frame = page
+    c = server.client
+    assert c.put("/api/compare", json={"on": True}).status_code == 200
+    choose(frame, "Twin architecture", "force-position")
+    mode = c.get("/api/state").json()["force_control"]
+    other = "P" if mode == "PD" else "PD"
+    assert wait_for(lambda: c.get("/api/state").json()["twin"] == f"{other}, force-position")
