@@ -20,7 +20,6 @@ import viser.uplot as uplot
 import core
 from core.envelope import minmax_envelope
 
-
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
 COLUMNS = 200

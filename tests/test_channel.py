@@ -103,12 +103,14 @@ def test_snapshot_and_replay_repeat_bit_for_bit_with_jitter_and_loss():
 def test_capacity_rule_names_the_values_and_scales_with_the_control_period():
     cap = CAPACITY_STEPS * 1e-4
     core.SimParams().replace(delay_s=0.5, jitter_s=cap - 0.5)  # fits exactly
-    with pytest.raises(ValueError, match=r"delay_s=0.\d+ s with jitter_s=0.\d+ s: together at most .* 5500 control"):
+    with pytest.raises(ValueError,
+                       match=r"delay_s=0.\d+ s with jitter_s=0.\d+ s: together at most .* 5500 control"):
         core.SimParams().replace(delay_s=0.5, jitter_s=0.1)
     core.SimParams(T_s=2e-4).replace(delay_s=1.0)  # twice the period, twice the time
     with pytest.raises(ValueError, match="delay_s"):
         core.SimParams().replace(delay_s=-0.01)
-    with pytest.raises(ValueError, match=r"delay_s=1.36e\+307 s with jitter_s=0 s"):  # found by the API fuzzer
+    # found by the API fuzzer
+    with pytest.raises(ValueError, match=r"delay_s=1.36e\+307 s with jitter_s=0 s"):
         core.SimParams().replace(delay_s=1.36e307)
     with pytest.raises(ValueError, match=r"loss=1.5: must be a probability"):
         core.SimParams().replace(loss=1.5)
