@@ -1,75 +1,86 @@
-"""The control panel (viser GUI): the live P/PD toggle, gain and filter sliders,
-scenario and run controls, operator buttons, recording export, and uPlot charts.
+"""The control panel (viser GUI): the live P/PD toggle, guided experiments, operator,
+scenario and run controls, gains and filter, the environment, CSV export, and the
+charts (the impact view and the live charts, app.impact and app.charts).
 
-User changes go to the runner's one command path; a refused value (outside its rule,
-e.g. eqs. 40-42 for the filter) raises a notification to that user and the control
-springs back. Changes made elsewhere (the HTTP API, another tab) are pulled into the
-controls by :meth:`Panel.sync`, as programmatic updates (``event.client is None``),
-which the callbacks ignore.
+Numbers are text fields parsed on the server (app.inputs): what is applied is what is
+shown. User changes go to the runner's one command path; a refused value raises a
+notification to that user naming the field, the value and the rule, and the control
+returns to the applied value. Changes made elsewhere (the HTTP API, another tab) are
+pulled into the controls by :meth:`Panel.sync`, as programmatic updates
+(``event.client is None``), which the callbacks ignore.
+
+Folders added by other modules hook in with one call each at the end of
+``Panel.__init__`` (``add_channel_folder(self)``; a new one is built the same way and
+may chain into :meth:`sync` and :meth:`update_charts`).
 """
 
 from __future__ import annotations
 
+import datetime
+import io
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import viser
-import viser.uplot as uplot
 
 import core
-from core.envelope import minmax_envelope
 
-from .downloads import send_csv
-from .runner import SPEED_RANGE, Runner
+from .charts import LiveCharts
+from .experiments import PRESETS, apply_preset, load_results, verdict_text
+from .impact import ImpactView
+from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .panel_channel import add_channel_folder
+from .runner import SPEED_RANGE, Runner
+from .scene import fit_camera
 
 log = logging.getLogger("yanksim.panel")
-CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
-CH = {c: i for i, c in enumerate(CHART_CHANNELS)}  # rows of what update_charts reads
-WINDOW_S = 4.0
-COLUMNS = 300  # min/max pairs per chart (~1 per pixel column): <= 600 points a series
+CHART_PANEL_PX = 360
+EXPORT_PATH = "/export.csv"  # served by the viewer on its own port (app.viewer)
+CSV_TINY = 1e-15  # |x| below this is written as 0 (far below every channel's resolution in SI)
 
-
-@dataclass
-class SliderSpec:
-    label: str
-    name: str  # parameter name for SimParams.replace
-    lo: float
-    hi: float
-    step: float
-    get: Callable[[core.SimParams], float]
-    log10: bool = False  # the slider shows log10 of the value
-    hint: str = ""
-
-
-SLIDERS = (
-    SliderSpec("y1 (position P) [1/s^2]", "y1", 100, 20000, 100, lambda p: p.controller.y1,
-               hint="eq. 27: e_p'' + w1 e_p' + y1 e_p = 0"),
-    SliderSpec("w1 (position D) [1/s]", "w1", 10, 1000, 5, lambda p: p.controller.w1),
-    SliderSpec("y2 (force P) [1/s^2]", "y2", 1, 500, 1, lambda p: p.controller.y2,
-               hint="eq. 28: e_f'' + w2 e_f' + y2 e_f = 0"),
-    SliderSpec("w2 (force D, yank) [1/s]", "w2", 0, 50, 0.5, lambda p: p.controller.w2,
-               hint="used in PD only; P is w2 = 0"),
-    SliderSpec("eta = k_es/k_em", "eta", 0.1, 10, 0.05, lambda p: p.controller.eta,
-               hint="sigma1 = eta/(eta+1), sigma2 = 1/(eta+1); sigma3 kept"),
-    SliderSpec("alpha", "alpha", 0.01, 1.99, 0.01, lambda p: p.filter.alpha, hint="eq. 40: 0 < alpha < 2"),
-    SliderSpec("log10 beta", "beta", -6, 0.5, 0.05, lambda p: p.filter.beta, log10=True,
-               hint="eq. 41: 0 < beta < 4 - 2 alpha"),
-    SliderSpec("log10 gamma", "gamma", -8, 0, 0.05, lambda p: p.filter.gamma, log10=True,
-               hint="eq. 42: 0 < gamma < 4 alpha beta / (2 - alpha)"),
-    SliderSpec("DOB cutoff g_dis [rad/s]", "g_dis_radps", 100, 5000, 50, lambda p: p.observers.g_dis_radps),
-    SliderSpec("RFOB cutoff g_reac [rad/s]", "g_reac_radps", 100, 5000, 50,
-               lambda p: p.observers.g_reac_radps),
-    SliderSpec("hand stiffness [N/m]", "hand_stiffness_Npm", 20, 2000, 10,
-               lambda p: p.operator.hand_stiffness_Npm),
-    SliderSpec("log10 wall stiffness [N/m]", "wall_stiffness_Npm", 1, 6, 0.1,
-               lambda p: p.environment.wall_stiffness_Npm, log10=True,
-               hint="small force steps, Table I filter: PD settles faster on 178-1.8e3 and 5.6e4-1e6 N/m, "
-                    "slower on 17.8-100 and 5.6e3-3.2e4 N/m; a 10x filter is unstable on 3.2e4-5.6e4 N/m "
-                    "(yanksim reproduce)"),
+GAINS = (
+    FieldSpec("y1", "y1, position P", "1/s^2", lambda p: p.controller.y1,
+              "eq. 27: e_p'' + w1 e_p' + y1 e_p = 0",
+              bounds=(100, 20000)),
+    FieldSpec("w1", "w1, position D", "1/s", lambda p: p.controller.w1,
+              bounds=(10, 1000)),
+    FieldSpec("y2", "y2, force P", "1/s^2", lambda p: p.controller.y2,
+              "eq. 28: e_f'' + w2 e_f' + y2 e_f = 0",
+              bounds=(1, 500)),
+    FieldSpec("w2", "w2, force D (yank)", "1/s", lambda p: p.controller.w2, "used in PD only; P is w2 = 0",
+              bounds=(0, 50)),
+    FieldSpec("eta", "eta = k_es/k_em", "", lambda p: p.controller.eta,
+              "sigma1 = eta/(eta+1), sigma2 = 1/(eta+1); sigma3 kept",
+              bounds=(0.1, 10)),
+    FieldSpec("alpha", "alpha", "", lambda p: p.filter.alpha, "eq. 40: 0 < alpha < 2",
+              bounds=(0.01, 1.99)),
+    FieldSpec("beta", "beta", "", lambda p: p.filter.beta, "eq. 41: 0 < beta < 4 - 2 alpha",
+              log_range=(-6.0, 0.5),
+              bounds=(1e-06, 3.16)),
+    FieldSpec("gamma", "gamma", "", lambda p: p.filter.gamma,
+              "eq. 42: 0 < gamma < 4 alpha beta / (2 - alpha)",
+              log_range=(-8.0, 0.0),
+              bounds=(1e-08, 1.0)),
+    FieldSpec("g_dis_radps", "DOB cut-off g_dis", "rad/s", lambda p: p.observers.g_dis_radps,
+              bounds=(100, 5000)),
+    FieldSpec("g_reac_radps", "RFOB cut-off g_reac", "rad/s", lambda p: p.observers.g_reac_radps,
+              bounds=(100, 5000)),
+)
+HAND = (
+    FieldSpec("hand_stiffness_Npm", "hand stiffness", "N/m", lambda p: p.operator.hand_stiffness_Npm,
+              bounds=(20, 5000)),
+    FieldSpec("hand_damping_Nspm", "hand damping", "N s/m", lambda p: p.operator.hand_damping_Nspm,
+              bounds=(0, 200)),
+    FieldSpec("hand_force_limit_N", "hand force limit", "N", lambda p: p.operator.hand_force_limit_N,
+              bounds=(1, 500)),
+)
+WALL = (
+    FieldSpec("wall_stiffness_Npm", "wall stiffness", "N/m", lambda p: p.environment.wall_stiffness_Npm,
+              "small force steps, Table I filter: see docs/results/results.md (contact maps)",
+              log_range=(1.0, 6.0),
+              bounds=(10, 1000000.0)),
 )
 
 # Yank-filter bandwidth presets: Table I's beta, gamma scaled by s and s^2 (the filter's
@@ -87,25 +98,64 @@ def _filter_bandwidth_hz(k: float) -> float:
 
 FILTER_PRESETS = {(f"Table I x{k}" if k > 1 else "Table I") + f" ({_filter_bandwidth_hz(k):.1f} Hz)": k
                   for k in (1, 3, 10, 30)}
+RESET_TEXT = {"nail": "Reset (pulls the nail out)", "wall": "Reset (back off the wall)",
+              "spring": "Reset (spring released)"}
+SPEEDS = ("0.01", "0.05", "0.1", "0.25", "1")
 
 
-def _to_slider(spec: SliderSpec, value: float) -> float:
-    v = math.log10(value) if spec.log10 else value
-    return float(min(spec.hi, max(spec.lo, round(v / spec.step) * spec.step)))
+def reset_label(scenario: str) -> str:
+    """The reset button's text in ``scenario``."""
+    return RESET_TEXT.get(scenario, "Reset to the scenario start")
 
 
-def _from_slider(spec: SliderSpec, v: float) -> float:
-    """The parameter value of slider position ``v``; ValueError outside what the slider
-    shows (a client can send any number: viser does not clamp on the server side)."""
-    x = _within(spec.label, v, spec.lo, spec.hi)
-    return 10.0 ** x if spec.log10 else x
+def _scenario_hint() -> str:
+    return "; ".join(f"{n}: {s.description}" for n, s in core.SCENARIOS.items())
 
 
-def _within(label: str, v, lo: float, hi: float) -> float:
-    """``v`` as a float if it is a finite number in [lo, hi] (the control's range)."""
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
-        raise ValueError(f"{label} = {v!r}: must be a number within the control's range [{lo:g}, {hi:g}]")
-    return float(v)
+def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
+    """The export: a header with the run, the parameters and the units (core.CHANNEL_DOC),
+    then one row a sample; the twin's channels (``twin_*``, its mode named) beside the
+    main run's when compare is on, empty before the twin started. Nine significant
+    digits; |x| < CSV_TINY written as 0 (no 3.5e-46 from a decaying filter)."""
+    mode = v.force_control
+    names = list(core.CHANNELS)
+    other = "P" if mode == "PD" else "PD"
+    lines = [f"# yanksim export: scenario {v.scenario.name}, force control {mode}"
+             + (f", twin in {other} (columns twin_*)" if twin is not None else "")
+             + f", operator {v.operator}, t_end = {v.t:.4f} s, exported "
+             + datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")]
+    lines.append("# parameters: " + "; ".join(f"{k}={val}" for k, val in v.params.flat().items()))
+    lines.append("# units: " + "; ".join(f"{c}: {core.CHANNEL_DOC[c]}" for c in names))
+    cols = names + ([f"twin_{c}" for c in names] if twin is not None else [])
+    lines.append(",".join(cols))
+    block = main
+    if twin is not None:
+        k = min(twin.shape[1], main.shape[1])
+        tw = np.full(main.shape, np.nan)  # before the twin started: empty cells
+        if k:
+            tw[:, main.shape[1] - k:] = twin[:, twin.shape[1] - k:]
+        block = np.vstack([main, tw])
+    block = np.where(np.abs(block) < CSV_TINY, 0.0, block)
+    buf = io.StringIO()
+    np.savetxt(buf, block.T, delimiter=",", fmt="%.9g")  # C formatting: 10 s exports in ~1 s
+    body = buf.getvalue()
+    if twin is not None:
+        body = body.replace("nan", "")  # the state is finite (the guard): nan only pads the twin
+    return "\n".join(lines) + "\n" + body
+
+
+def csv_name(v) -> str:
+    """``yanksim_<scenario>_<mode>_<UTC time>.csv``."""
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y%m%d-%H%M%S")
+    return f"yanksim_{v.scenario.name}_{v.force_control}_{stamp}.csv"
+
+
+def _export_link(seconds: float) -> str:
+    """The one-click export: a link the browser downloads from the viewer's own origin."""
+    s = format_number(seconds)
+    return (f'<a href="{EXPORT_PATH}?seconds={s}" download style="display:block;text-align:center;'
+            'padding:5px;border-radius:4px;background:#1971c2;color:#fff;text-decoration:none;'
+            f'font-size:14px">Export CSV (last {s} s)</a>')
 
 
 class Panel:
@@ -114,133 +164,105 @@ class Panel:
     def __init__(self, server: viser.ViserServer, runner: Runner):
         self.server, self.runner = server, runner
         self.queued_bytes: Callable[[], int] = lambda: 0  # the viewer tells what waits to be sent
+        self.results = load_results()
         v = runner.view
         gui = server.gui
         self._seen_version = -1
+        self._frame = 0
+        self._speed_shown = v.speed
+        self._export_s = 10.0
         gui.configure_theme(control_layout="fixed", control_width="medium", dark_mode=True,
                             show_share_button=False)
-        gui.add_markdown("**Force control** — P: w2 = 0, the usual scheme; PD: with yank (the paper)")
-        self.pd = gui.add_checkbox("PD force control (yank)", v.force_control == "PD",
-                                   hint="toggle live: the state does not jump")
         self.mode_md = gui.add_markdown("")
+        self.pd = gui.add_checkbox("PD force control (yank)", v.force_control == "PD",
+                                   hint="P: w2 = 0, the usual scheme; PD: with yank (the paper). Live: "
+                                        "the state does not jump")
         self.status = gui.add_markdown("")
+        self.fields: dict[str, NumberField] = {}
+        with gui.add_folder("Experiments (guided)"):
+            self.experiment = gui.add_dropdown("Experiment", tuple(p.title for p in PRESETS),
+                                               initial_value=PRESETS[0].title)
+            self.run_experiment = gui.add_button("Set it up", color="teal",
+                                                 hint="scenario, operator, gains, filter, wall, "
+                                                      "compare and speed in one click")
+            self.experiment_md = gui.add_markdown("")
+        with gui.add_folder("Scenario and run"):
+            self.scenario = gui.add_dropdown("Scenario", tuple(core.SCENARIOS), initial_value=v.scenario.name,
+                                             hint=_scenario_hint())
+            self.scenario_md = gui.add_markdown("")
+            self.reset = gui.add_button(reset_label(v.scenario.name))
+            self.pause = gui.add_checkbox("Pause", v.paused)
+            self.step = gui.add_button("Single step (1 ms)")
+            with gui.add_form(None) as self._speed_form:
+                self.speed = gui.add_text("Speed [x real time]", format_number(v.speed),
+                                          hint=f"{SPEED_RANGE[0]:g} to {SPEED_RANGE[1]:g}; Enter applies")
+            self.speed_buttons = gui.add_button_group("Speed preset", SPEEDS)
+            self.compare = gui.add_checkbox("Compare P and PD (twin)", v.compare,
+                                            hint="a twin runs the other mode on the same hand input")
+            self.reset_view = gui.add_button("Reset view", hint="the camera back to its start")
         with gui.add_folder("Operator"):
             self.robot = gui.add_button("Operator robot: 5.8 N push (exp. 1)")
             self.hammer = gui.add_button("Auto-hammer (exp. 2)")
-            gui.add_markdown("Grab the orange handle to take over again.")
-        with gui.add_folder("Scenario and run"):
-            self.scenario = gui.add_dropdown("Scenario", tuple(core.SCENARIOS),
-                                             initial_value=v.scenario.name)
-            self.reset = gui.add_button("Reset (pulls the nail out)")
-            self.pause = gui.add_checkbox("Pause", v.paused)
-            self.step = gui.add_button("Single step (1 ms)")
-            self.speed = gui.add_slider("Speed (x real time)", *SPEED_RANGE, 0.01, v.speed)
-            self.compare = gui.add_checkbox("Compare P and PD (twin)", False,
-                                            hint="a twin runs the other mode on the same hand input")
+            gui.add_markdown("Grab the orange handle to take over again. The hand: a spring-damper "
+                             "toward the ghost, limited in force.")
+            for spec in HAND:
+                self._field(spec, v.params)
+            self.strike_md = gui.add_markdown("")
         with gui.add_folder("Gains and filter"):
-            self.sliders = {}
-            for spec in SLIDERS:
-                h = gui.add_slider(spec.label, spec.lo, spec.hi, spec.step,
-                                   _to_slider(spec, spec.get(v.params)), hint=spec.hint or None)
-                self.sliders[spec.name] = (spec, h)
+            for spec in GAINS:
+                self._field(spec, v.params)
             self.preset = gui.add_dropdown("Yank filter bandwidth", (*FILTER_PRESETS, "custom"),
                                            initial_value=self._preset_name(v.params))
             self.derived = gui.add_markdown("")
+        with gui.add_folder("Environment"):
+            for spec in WALL:
+                self._field(spec, v.params)
         with gui.add_folder("Record"):
-            self.rec_seconds = gui.add_slider("Seconds to export", 1.0, 30.0, 1.0, 10.0)
-            self.export = gui.add_button("Export CSV")
+            with gui.add_form(None) as self._seconds_form:
+                self.rec_seconds = gui.add_text("Seconds to export [s]", "10", hint="1 to 30; Enter applies")
+            self.export_link = gui.add_html(_export_link(10.0))
         self.chart_panel = gui.add_panel()
-        self._chart_tab = self.chart_panel.add_tab("Live charts (last 4 s)", viser.Icon.CHART_LINE)
-        self.charts = self._make_charts()
+        self._impact_tab = self.chart_panel.add_tab("Impact view", viser.Icon.BOLT)
+        self._chart_tab = self.chart_panel.add_tab("Live charts", viser.Icon.CHART_LINE)
+        self.impact = ImpactView(gui, self._impact_tab, runner)
+        with self._chart_tab:
+            self.chart_note = gui.add_markdown("", order=95)
+            self.reset_zoom = gui.add_button("Reset chart zoom", order=96,
+                                             hint="or double-click a chart")
+        self.live = LiveCharts(gui, self._chart_tab, runner)
         self.chart_panel.dock_left()
-        self.chart_panel.set_width(440)
+        self.chart_panel.set_width(CHART_PANEL_PX)
         self._wire()
         self.sync(force=True)
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
 
-    # -- charts --------------------------------------------------------------------------
-    def _make_charts(self) -> dict:
-        gui = self.server.gui
-        x_scale = {"x": uplot.Scale(time=False, range=(-WINDOW_S, 0.0)),
-                   "mode": uplot.Scale(range=(-0.05, 1.05))}
-        mode_series = uplot.Series(label="PD on (1) / P (0)", stroke="#aaaaaa", width=1, scale="mode",
-                                   dash=(4.0, 4.0))
-        axes = (uplot.Axis(), uplot.Axis(), uplot.Axis(scale="mode", side=1, show=False))
+    # -- building ------------------------------------------------------------------------
+    def _field(self, spec: FieldSpec, p: core.SimParams) -> NumberField:
+        def apply(value: float, name=spec.name) -> None:
+            if name in ("alpha", "beta", "gamma"):
+                filter_rule(name, value, self.runner.view.params.filter)
+            self.runner.set_params(**{name: value})
 
-        def chart(title, series, order):
-            zeros = tuple(np.zeros(2) for _ in range(len(series) + 2))
-            with self._chart_tab:
-                return gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series, mode_series),
-                                     title=title, scales=x_scale, axes=axes, aspect=2.2, order=order)
+        f = NumberField(self.server.gui, spec, spec.get(p), apply, self._refuse)
+        self.fields[spec.name] = f
+        return f
 
-        twin = self.runner.view.compare
-        self._charts_twin = twin
-        return {
-            "pos": chart("Position [mm]", (uplot.Series(label="x_m", stroke="#e6553a", width=1.5),
-                                           uplot.Series(label="x_s", stroke="#3a8ee6", width=1.5),
-                                           uplot.Series(label="hand", stroke="#f0d9a0", width=1)), 100),
-            "force": chart("Force [N]: f_m on -f_s = transparent",
-                           (uplot.Series(label="f_m", stroke="#e6553a", width=1.5),
-                            uplot.Series(label="-f_s", stroke="#3a8ee6", width=1.5),
-                            *((uplot.Series(label="-f_s twin", stroke="#e04040", width=1, dash=(3.0, 2.0)),)
-                              if twin else ())), 101),
-            "yank": chart("Yank [N/s]", (uplot.Series(label="yank_m", stroke="#e6553a", width=1.5),
-                                         uplot.Series(label="-yank_s", stroke="#3a8ee6", width=1.5)), 102),
-            "err": chart("Errors: e_p [mm], e_f [N]",
-                         (uplot.Series(label="e_p = x_m - x_s", stroke="#8fd14f", width=1.5),
-                          uplot.Series(label="e_f = f_m + f_s", stroke="#d14fc4", width=1.5)), 103),
-        }
-
-    def rebuild_charts(self) -> None:
-        """New charts (the twin's trace comes or goes)."""
-        for h in self.charts.values():
-            h.remove()
-        self.charts = self._make_charts()
+    @property
+    def charts(self) -> dict:
+        """The live charts' handles by key."""
+        return self.live.handles
 
     def update_charts(self) -> None:
-        """Redraw the charts from the newest samples (a copy through the command path)."""
-        r = self.runner
-        data = r.samples(WINDOW_S, channels=CHART_CHANNELS)
-        if data.shape[1] < 2:
-            return
-        twin = r.samples(WINDOW_S, twin=True, channels=("f_s",)) if self._charts_twin else None
-        t = data[CH["t"]]
-        now = t[-1]
-        g = lambda k: data[CH[k]]  # noqa: E731
-        mode = self._mode_series(t, r.view)
-        rows = {
-            "pos": [1e3 * g("x_m"), 1e3 * g("x_s"), 1e3 * g("target")],
-            "force": [g("f_m"), -g("f_s")],
-            "yank": [g("yank_m"), -g("yank_s")],
-            "err": [1e3 * (g("x_m") - g("x_s")), g("f_m") + g("f_s")],
-        }
-        if twin is not None:
-            tw = np.full(t.shape, np.nan)
-            if twin.shape[1]:
-                k = min(twin.shape[1], t.shape[0])
-                tw[-k:] = -twin[0, -k:]
-            rows["force"].append(np.nan_to_num(tw, nan=0.0))
-        with self.server.atomic():
-            for key, ys in rows.items():
-                xd, yd = minmax_envelope(t - now, np.vstack(ys + [mode]), COLUMNS)
-                self.charts[key].data = (xd, *[np.nan_to_num(y) for y in yd])
-
-    @staticmethod
-    def _mode_series(t: np.ndarray, v) -> np.ndarray:
-        switches = list(v.mode_switches)
-        cur = 1.0 if v.force_control == "PD" else 0.0
-        if not switches:
-            return np.full(t.shape, cur)
-        times = np.array([s[0] for s in switches])
-        vals = np.array([1.0 if s[1] == "PD" else 0.0 for s in switches])
-        first = 1.0 - vals[0]  # the mode before the first switch
-        idx = np.searchsorted(times, t, side="right")
-        return np.where(idx == 0, first, vals[np.maximum(idx - 1, 0)])
+        """Redraw the charts (every other frame: half the bytes) and the impact view."""
+        self._frame += 1
+        self.impact.frame()
+        if self._frame % 2 == 0:
+            self.live.update()
 
     # -- callbacks -----------------------------------------------------------------------
     def _refuse(self, client, err: Exception) -> None:
         if client is not None:
-            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
+            client.add_notification("Refused", str(err), color="red", auto_close_seconds=8.0)
         self.sync(force=True)
 
     def _wire(self) -> None:
@@ -261,20 +283,38 @@ class Panel:
             return cb
 
         self.pd.on_update(user(lambda e: r.set_force_control("PD" if self.pd.value else "P")))
-        self.robot.on_click(user(lambda e: r.set_operator("constant")))
+        self.robot.on_click(user(lambda e: r.set_operator("robot")))
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
         self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
         self.reset.on_click(user(lambda e: r.reset()))
         self.pause.on_update(user(lambda e: r.set_run(paused=bool(self.pause.value))))
         self.step.on_click(user(self._single_step))
-        self.speed.on_update(user(lambda e: r.set_run(
-            speed=_within("speed", self.speed.value, *SPEED_RANGE))))
+        self._speed_form.on_submit(user(lambda e: r.set_run(
+            speed=parse_number("speed", self.speed.value))))
+        self.speed_buttons.on_click(user(lambda e: r.set_run(speed=float(self.speed_buttons.value))))
         self.compare.on_update(user(lambda e: r.set_compare(bool(self.compare.value))))
-        self.export.on_click(self._export)
+        self.reset_view.on_click(user(self._reset_camera))
+        self.reset_zoom.on_click(user(lambda e: self.live.reset_zoom()))
+        self._seconds_form.on_submit(user(self._set_export_seconds))
         self.preset.on_update(user(self._apply_preset))
-        for name, (spec, h) in self.sliders.items():
-            h.on_update(user(lambda e, n=name, sp=spec, hh=h:
-                             r.set_params(**{n: _from_slider(sp, hh.value)})))
+        self.experiment.on_update(user(lambda e: self._show_experiment()))
+        self.run_experiment.on_click(user(self._run_experiment))
+
+    def _reset_camera(self, event) -> None:
+        fit_camera(event.client)
+
+    def _preset_for(self):
+        return next(p for p in PRESETS if p.title == self.experiment.value)
+
+    def _show_experiment(self) -> None:
+        p = self._preset_for()
+        self.experiment_md.content = (f"**What to look for.** {p.look_for}  \n"
+                                      f"**Verdict (yanksim reproduce).** {verdict_text(p, self.results)}")
+
+    def _run_experiment(self, event) -> None:
+        apply_preset(self.runner, self._preset_for())
+        self.impact.clear()
+        self.sync(force=True)
 
     @staticmethod
     def _preset_name(p: core.SimParams) -> str:
@@ -299,18 +339,25 @@ class Panel:
                                           color="blue", auto_close_seconds=6.0)
         self.sync(force=True)
 
-    async def _export(self, event) -> None:
-        if event.client is None:
-            return
+    def _set_export_seconds(self, event) -> None:
         try:
-            seconds = _within("seconds to export", self.rec_seconds.value, 1.0, 30.0)
-            await send_csv(event.client, self.runner, seconds, self.queued_bytes)
-        except ValueError as e:
-            self._refuse(event.client, e)
-        except Exception as e:  # never let a GUI callback break the app
-            log.exception("export failed")
-            self.runner.errors.add()
-            self._refuse(event.client, e)
+            s = parse_number("seconds to export", self.rec_seconds.value)
+            if not 1.0 <= s <= 30.0:
+                raise ValueError(f"seconds to export = {format_number(s)}: must be in [1, 30]")
+        except ValueError:
+            self.rec_seconds.value = format_number(self._export_s)
+            raise
+        self._export_s = s
+        self.rec_seconds.value = format_number(s)
+        self.export_link.content = _export_link(s)
+
+    def export(self, seconds: float) -> tuple[str, bytes]:
+        """(file name, CSV bytes) of the last ``seconds``, with the twin's when it runs
+        (copies through the command path: call off viser's event loop)."""
+        v = self.runner.view
+        main = self.runner.samples(seconds)
+        twin = self.runner.samples(seconds, twin=True) if v.compare else None
+        return csv_name(v), csv_text(main, twin, v).encode()
 
     # -- pull state into the controls ----------------------------------------------------
     def sync(self, force: bool = False) -> None:
@@ -321,15 +368,22 @@ class Panel:
             return
         self._seen_version = v.version
         p = v.params
-        want = [(self.pd, v.force_control == "PD"), (self.pause, v.paused), (self.speed, v.speed),
-                (self.scenario, v.scenario.name), (self.compare, v.compare)]
-        want += [(h, _to_slider(spec, spec.get(p))) for spec, h in self.sliders.values()]
-        want.append((self.preset, self._preset_name(p)))
+        want = [(self.pd, v.force_control == "PD"), (self.pause, v.paused),
+                (self.scenario, v.scenario.name), (self.compare, v.compare),
+                (self.preset, self._preset_name(p))]
         for h, value in want:
             if h.value != value:
                 h.value = value
-        if self._charts_twin != v.compare:
-            self.rebuild_charts()
+        if force or v.speed != self._speed_shown:  # never rewrite a field being typed in
+            self._speed_shown = v.speed
+            if self.speed.value != format_number(v.speed):
+                self.speed.value = format_number(v.speed)
+        for f in self.fields.values():
+            f.show(f.spec.get(p), force=force)
+        label = reset_label(v.scenario.name)
+        if self.reset.label != label:
+            self.reset.label = label
+        self.scenario_md.content = f"*{v.scenario.description}*"
         s1, s2, s3 = p.controller.sigmas
         f = p.filter
         self.derived.content = (
@@ -337,14 +391,42 @@ class Panel:
             f"beta = {f.beta:.3g} (< {4 - 2 * f.alpha:.3g}), gamma = {f.gamma:.3g} "
             f"(< {4 * f.alpha * f.beta / (2 - f.alpha):.3g})")
         mode = v.force_control
-        self.mode_md.content = (f"## Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}")
+        self.mode_md.content = f"## Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}"
+        if not self.experiment_md.content:
+            self._show_experiment()
+        self.chart_note.content = (f"Last {4:g} s of wall time = {1e3 * self.live_window(v):.0f} ms "
+                                   f"simulated at {v.speed:g}x. Drag to zoom; double-click resets.")
         self._update_status()
+
+    @staticmethod
+    def live_window(v) -> float:
+        from .charts import window_s
+
+        return window_s(v.speed)
 
     def _update_status(self) -> None:
         v = self.runner.view
         st = v.stats
         fault = f"  \n**fault:** {v.fault}" if v.fault else ""
+        nail = f", nail {1e3 * v.nail_depth:.2f} mm" if v.scenario.environment == "nail" else ""
+        twin = ""
+        if v.twin_state is not None:
+            other = "P" if v.force_control == "PD" else "PD"
+            tw = v.twin_state
+            twin = (f"  \ntwin ({other}, magenta): x_s {1e3 * tw['x_s']:.2f} mm"
+                    + (f", nail {1e3 * tw['nail_depth']:.2f} mm" if nail else f", {tw['f_env']:.1f} N"))
+        s = v.state
         self.status.content = (
-            f"t = {v.t:.2f} s, operator: {v.operator}, nail {1e3 * v.nail_depth:.2f} mm  \n"
-            f"real-time factor {st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.2f} ms, "
-            f"late chunks {st.late_chunks}{fault}")
+            f"t = {v.t:.2f} s, {v.operator}{nail}  \n"
+            f"x_m {1e3 * s['x_m']:.2f} mm, x_s {1e3 * s['x_s']:.2f} mm{twin}  \n"
+            f"real time x{st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.1f} ms  \n"
+            f"late chunks {st.late_chunks}{fault}")  # short lines: no wrapping that moves the panel
+        if v.scenario.environment == "nail":
+            e = v.params.environment
+            need = e.nail_r0_N + e.nail_r1_Npm * v.nail_depth
+            self.strike_md.content = (
+                f"A strike drives the nail only above R0 + R1 depth = {e.nail_r0_N:g} N + "
+                f"{e.nail_r1_Npm:g} N/m x {1e3 * v.nail_depth:.2f} mm = **{need:.1f} N** "
+                "of contact force now.")
+        else:
+            self.strike_md.content = ""

@@ -63,6 +63,7 @@ class RunnerView:
     mode_switches: tuple[tuple[float, str], ...]  # (t, mode) of the latest switches
     stats: StatsSnapshot
     errors: int
+    robot_x: float = 0.0  # the operator robot's position [m] (drawn in the scene)
 
     @property
     def force_control(self) -> str:
@@ -314,7 +315,7 @@ class Runner:
             paused=self._pacer.paused, speed=self._pacer.speed, t=sim.t, steps=sim.steps,
             nail_depth=sim.nail_depth, fault=pair.fault, faults=pair.faults,
             mode_switches=tuple(pair.mode_switches), stats=self._stats.snapshot(self.clock()),
-            errors=self.errors.value)
+            errors=self.errors.value, robot_x=float(sim.S[0].robot.x))
 
     def _publish(self) -> None:
         self.view = self._build_view()  # one reference assignment: readers see old or new

@@ -34,24 +34,29 @@ from websockets.http11 import Response
 from .connections import HEAD_TIMEOUT_S, guarded_websocket_connection
 from .downloads import pending_download_bytes
 from .hosts import HostPolicy
-from .panel import Panel
+from .inputs import parse_number
+from .panel import EXPORT_PATH, Panel
 from .runner import Runner
-from .scene import Scene, W
+from .scene import Scene, W, fit_camera
 
 log = logging.getLogger("yanksim.viewer")
 FRAME_CHANNELS = ("t", "f_env")  # what a frame reads of the new samples
 I_T, I_FENV = 0, 1
 FAVICON = Path(__file__).resolve().parent.parent / "static" / "favicon.ico"
 CLOSE_TIMEOUT_S = 0.5  # a websocket close handshake never waits longer than this
+EXPORT_WAIT_S = 0.6 * HEAD_TIMEOUT_S  # an export answers (or redirects to wait again) within this
 
 
 @contextlib.contextmanager
-def guarded_websocket_server(policy: HostPolicy):
+def guarded_websocket_server(policy: HostPolicy, routes: dict | None = None):
     """While viser starts its server, give websockets' ``serve`` our Host/Origin check,
     the site icon, the connection cap and short handshake timeouts. viser 1.1 has no
     hook for these; it calls ``websockets.asyncio.server.serve`` once (per port tried)
     while ``ViserServer()`` runs, so the patch is in place only for that call. Yields
-    the connection class, whose ``book`` lists the open connections."""
+    the connection class, whose ``book`` lists the open connections. ``routes``: path ->
+    ``async fn(connection, request) -> Response``, plain HTTP answers on the viewer's own origin
+    (filled in later: the dict is read at each request)."""
+    routes = {} if routes is None else routes
     original = ws_server.serve
     conn_cls = guarded_websocket_connection(ws_server.ServerConnection)
     icon = FAVICON.read_bytes()
@@ -60,9 +65,12 @@ def guarded_websocket_server(policy: HostPolicy):
         why = policy.refusal(request.headers.get("Host"), request.headers.get("Origin"))
         if why:
             return connection.respond(http.HTTPStatus.FORBIDDEN, why + "\n")
-        if request.path.partition("?")[0] == "/favicon.ico":
+        path = request.path.partition("?")[0]
+        if path == "/favicon.ico":
             return Response(200, "OK", Headers({"Content-Type": "image/x-icon",
                                                 "Content-Length": str(len(icon))}), icon)
+        if path in routes:
+            return routes[path](connection, request)
         return inner(connection, request) if inner is not None else None
 
     def serve(*args, **kw):
@@ -97,6 +105,15 @@ def warm_viser() -> int:
     return n
 
 
+def _unsent(connection) -> bool:
+    """Does ``connection`` still hold bytes it has not sent (or is it not done yet)?"""
+    try:
+        t = connection.transport
+        return t is not None and (t.get_write_buffer_size() > 0 or not t.is_closing())
+    except (AttributeError, RuntimeError):
+        return False
+
+
 class Viewer:
     """The viser server with the scene and the panel, and the thread that refreshes them."""
 
@@ -104,8 +121,9 @@ class Viewer:
                  policy: HostPolicy | None = None):
         self.runner = runner
         warm_viser()
+        self._routes: dict = {}
         with contextlib.redirect_stdout(io.StringIO()), \
-                guarded_websocket_server(policy or HostPolicy(host)) as conn_cls:  # viser's banner muted
+                guarded_websocket_server(policy or HostPolicy(host), self._routes) as conn_cls:  # quiet
             self.server = viser.ViserServer(host=host, port=port, label="yanksim", verbose=False)
         self._connections = conn_cls.book
         self.port = self.server.get_port()
@@ -113,6 +131,9 @@ class Viewer:
         self.scene = Scene(self.server, v.params)
         self.panel = Panel(self.server, runner)
         self.panel.queued_bytes = self.queued_bytes
+        self._routes[EXPORT_PATH] = self._export_csv
+        self._export_job: tuple | None = None  # (ticket, future of (name, bytes))
+        self._exports: list = []  # connections an export was answered on
         self.fps = fps
         self.frames = 0
         self.errors = 0
@@ -124,6 +145,79 @@ class Viewer:
         self._thread: threading.Thread | None = None
         self.scene.build_environment(self._env, v.params)
         self._wire_drag()
+        self._aspects: dict[int, float] = {}
+        self.server.on_client_connect(self._on_connect)
+        self.server.on_client_disconnect(lambda c: self._aspects.pop(c.client_id, None))
+
+    def _on_connect(self, client) -> None:
+        """Fit the client's camera to its canvas when it first reports it, and again when
+        the canvas's shape changes by more than 10 % (a resized window), never on orbiting."""
+        async def on_camera(cam) -> None:
+            try:
+                aspect = cam.aspect
+            except AssertionError:
+                return
+            seen = self._aspects.get(client.client_id)
+            if seen is None or abs(aspect / seen - 1.0) > 0.1:
+                self._aspects[client.client_id] = aspect
+                fit_camera(client, aspect)
+
+        client.camera.on_update(on_camera)
+
+    async def _export_csv(self, connection, request) -> Response:
+        """GET /export.csv?seconds=N on the viewer's port: the panel's one-click export
+        (a link, so the browser downloads it from the page the user clicked in; a file
+        pushed over the websocket is not saved from a cross-origin frame). Formatting runs
+        in a worker thread; a request waits EXPORT_WAIT_S for it, then is redirected to
+        wait again (``&ticket=``), since viser's websocket server must answer within its
+        handshake timeout. One at a time, and none while an earlier one has not left this
+        server (a client that never reads cannot make it queue export after export):
+        meanwhile a 503."""
+        from urllib.parse import parse_qs, urlsplit
+
+        def text(status: int, reason: str, body: str) -> Response:
+            b = (body + "\n").encode()
+            return Response(status, reason, Headers({"Content-Type": "text/plain; charset=utf-8",
+                                                     "Content-Length": str(len(b))}), b)
+
+        q = parse_qs(urlsplit(request.path).query)
+        try:
+            seconds = parse_number("seconds", q.get("seconds", ["10"])[0])
+            if not 1.0 <= seconds <= 30.0:
+                raise ValueError(f"seconds = {seconds:g}: must be in [1, 30]")
+        except ValueError as e:
+            return text(400, "Bad Request", str(e))
+        ticket = q.get("ticket", [""])[0]
+        job = self._export_job
+        if ticket:
+            if job is None or job[0] != ticket:
+                return text(404, "Not Found", f"ticket={ticket!r}: no such export (it was sent or replaced)")
+        else:
+            unsent = [c for c in self._exports if _unsent(c)]
+            self._exports = unsent
+            if job is not None and job[1].done():  # finished but never collected: abandoned
+                job = self._export_job = None
+            if job is not None or unsent:
+                return text(503, "Service Unavailable", "another export is being prepared or sent; "
+                                                        "try again in a moment")
+            ticket = f"{time.monotonic_ns():x}"
+            work = asyncio.ensure_future(asyncio.to_thread(self.panel.export, seconds))
+            job = self._export_job = (ticket, work)
+        try:  # a websocket server answers within its handshake timeout: redirect to wait again
+            name, body = await asyncio.wait_for(asyncio.shield(job[1]), EXPORT_WAIT_S)
+        except asyncio.TimeoutError:
+            return Response(307, "Temporary Redirect", Headers({
+                "Location": f"{EXPORT_PATH}?seconds={seconds:g}&ticket={ticket}", "Content-Length": "0",
+                "Cache-Control": "no-store"}), b"")
+        except Exception as e:  # the copy failed (the runner stopped): say so
+            self._export_job = None
+            return text(500, "Internal Server Error", f"export failed: {e}")
+        self._export_job = None
+        self._exports.append(connection)
+        return Response(200, "OK", Headers({"Content-Type": "text/csv; charset=utf-8",
+                                            "Content-Disposition": f'attachment; filename="{name}"',
+                                            "Content-Length": str(len(body)), "Cache-Control": "no-store"}),
+                        body)
 
     def queued_bytes(self) -> int:
         """Bytes waiting to be sent to all websocket clients: their sockets' write buffers
@@ -169,9 +263,7 @@ class Viewer:
             new = new[:, new[I_T] > self._last_t]
         if new.shape[1]:
             self._last_t = float(new[I_T, -1])
-        if env != self._env:
-            self._env = env
-            self.scene.build_environment(env, params)
+        self.scene.build_environment(env, params)  # a no-op unless the environment changed
         fe = np.r_[self._last_fenv, new[I_FENV]]
         self._last_fenv = fe[-1]
         touch = fe > 1e-9
@@ -179,8 +271,8 @@ class Viewer:
         impact = float(np.max(fe)) if onset else 0.0
         if not all(np.isfinite(v) for v in s.values()):
             return  # never draw a non-finite state (the guard resets the run)
-        self.scene.update(s, time.monotonic(), impact, twin,
-                          params.environment.nail_m)
+        self.scene.update(s, time.monotonic(), impact, twin, params, operator=v.operator,
+                          robot_x=v.robot_x, twin_mode="P" if v.force_control == "PD" else "PD")
         self.panel.sync()
         self.panel.update_charts()
         if fault and fault != self._fault_seen:

@@ -1,5 +1,6 @@
 """The real page in headless Chromium (Debian's, driven by Playwright): it renders, the
-master's handle can be dragged, the P/PD toggle and a slider reach the simulation."""
+master's handle can be dragged, the P/PD toggle and the filter preset reach the
+simulation. Number fields, charts, experiments and layout: tests/test_browser_*.py."""
 
 from __future__ import annotations
 
@@ -122,23 +123,6 @@ def test_clicking_the_toggle_switches_p_and_pd(server, page):
     assert state(server)["force_control"] == "PD"
 
 
-def test_a_slider_changes_the_gain_and_the_api_shows_it(server, page):
-    pg, frame = page
-    before = server.client.get("/api/params").json()["params"]["controller.w2"]
-    slider = frame.get_by_role("slider").nth(["y1", "w1", "y2", "w2"].index("w2") + 1)
-    slider.focus()
-    for _ in range(4):
-        slider.press("ArrowRight")
-    t = time.monotonic()
-    while time.monotonic() - t < 5:
-        now = server.client.get("/api/params").json()["params"]["controller.w2"]
-        if now != before:
-            break
-        time.sleep(0.05)
-    assert now == pytest.approx(before + 4 * 0.5)
-    server.client.patch("/api/params", json={"w2": 5.0})
-
-
 def test_an_api_change_shows_in_the_gui(server, page):
     pg, frame = page
     server.client.put("/api/force-control", json={"mode": "P"})
@@ -191,20 +175,6 @@ def test_two_clients_dragging_at_once_the_latest_update_wins(server, browser, pa
         assert any(0.002 < v < 0.02 for v in seen_a)  # A was heard too, while it moved
     finally:
         pg_b.close()
-
-
-def test_a_refused_slider_value_notifies_and_changes_nothing(server, page):
-    pg, frame = page
-    before = server.client.get("/api/params").json()["params"]
-    # log10 beta = -6 makes gamma = 2e-6 break eq. 42 (gamma < 4 alpha beta / (2 - alpha))
-    slider = frame.get_by_role("slider").nth(7)
-    slider.focus()
-    slider.press("Home")
-    note = frame.get_by_text("must satisfy 0 < gamma", exact=False).first
-    note.wait_for(timeout=10_000)
-    assert "gamma" in note.inner_text()
-    time.sleep(0.5)
-    assert server.client.get("/api/params").json()["params"] == before
 
 
 def test_the_api_docs_render_offline(server, browser):

@@ -11,6 +11,7 @@ import threading
 import time
 
 import httpx
+import msgspec
 import pytest
 import websockets
 from fastapi.testclient import TestClient
@@ -130,15 +131,19 @@ def test_7_numbers_are_numbers_booleans_booleans_each_field_once_and_null_refuse
 
 
 def test_7_the_gui_refuses_values_beyond_what_its_controls_show(server):
-    labels = {"y1 (position P) [1/s^2]", "log10 wall stiffness [N/m]", "Speed (x real time)"}
+    # numbers are text fields committed by their form (app.inputs); the log sliders check
+    # their range on the server (a client can send any number)
+    labels = {"y1, position P [1/s^2]", "wall stiffness = 1.0e5 N/m", "Speed [x real time]"}
     before = everything(server.client)
 
     async def attack():
         ws = await viser_wire.connect(server.viser_port)
         el = await viser_wire.gui_elements(ws, labels)
-        for label, value in (("y1 (position P) [1/s^2]", 1e308), ("log10 wall stiffness [N/m]", 7.0),
-                             ("Speed (x real time)", 50.0)):
-            await ws.send(viser_wire.gui_update(el[label]["uuid"], value=value))
+        for label, text in (("y1, position P [1/s^2]", "1e308"), ("Speed [x real time]", "50")):
+            await ws.send(viser_wire.gui_update(el[label]["uuid"], value=text))
+            await ws.send(msgspec.msgpack.encode({"type": "GuiFormSubmitMessage",
+                                                  "uuid": el[label]["container_uuid"]}))
+        await ws.send(viser_wire.gui_update(el["wall stiffness = 1.0e5 N/m"]["uuid"], value=7.0))
         refusals, end = [], time.monotonic() + 10
         while len(refusals) < 3 and time.monotonic() < end:
             try:
@@ -151,8 +156,11 @@ def test_7_the_gui_refuses_values_beyond_what_its_controls_show(server):
         return refusals
 
     refusals = viser_wire.run(attack())
-    assert len(refusals) == 3 and all("must be a number within the control's range" in b for b in refusals)
-    assert any(b.startswith("y1 (position P) [1/s^2] = 1e+308") for b in refusals)
+    assert len(refusals) == 3, refusals
+    assert any(b.startswith("y1 = 1e308: outside the panel's range [100, 20000]") for b in refusals), refusals
+    assert any(b.startswith("speed=50.0: must be a number in [0.01, 1.0]") for b in refusals), refusals
+    assert any(b.startswith("wall_stiffness_Npm: log10 = 7.0 is outside the slider's range [1, 6]")
+               for b in refusals), refusals
     assert everything(server.client) == before
 
 
@@ -211,26 +219,30 @@ def test_9_viser_refuses_other_sites_websockets_and_foreign_hosts(server):
 # -- 10: exports and recordings -------------------------------------------------------------
 def test_10_exports_to_a_client_that_never_reads_do_not_pile_up():
     srv = start_server("--scenario", "nail")
+    socks = []
     try:
         srv.client.put("/api/operator", json={"kind": "hammer"})
-        time.sleep(11.0)  # the default 10 s export of a hammering run: ~16 MB of CSV each
+        time.sleep(11.0)  # the default 10 s export of a hammering run: several MB of CSV each
         rss0 = rss_mb(srv.proc.pid)
-
-        async def clicks():
-            ws = await viser_wire.connect(srv.viser_port, max_queue=1)
-            el = await viser_wire.gui_elements(ws, {"Export CSV"})
-            for _ in range(20):
-                await ws.send(viser_wire.gui_update(el["Export CSV"]["uuid"], value=True))
-                await asyncio.sleep(0.3)
-            await asyncio.sleep(8.0)  # the old server formatted each click on its event loop, ~1 s
-            growth = rss_mb(srv.proc.pid) - rss0
-            ws.transport.abort()
-            return growth
-
-        growth = viser_wire.run(clicks())
+        codes = []
+        for _ in range(20):  # the panel's export link, asked for by a client that never reads
+            s = socket.socket()
+            s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+            s.connect(("127.0.0.1", srv.viser_port))
+            s.sendall(b"GET /export.csv?seconds=10 HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n")
+            s.settimeout(10)
+            codes.append(s.recv(12)[9:12])
+            socks.append(s)
+            time.sleep(0.3)
+        time.sleep(3.0)
+        growth = rss_mb(srv.proc.pid) - rss0
+        # one at a time (the first is answered or redirected to wait), none until it has left
+        assert codes[0] in (b"200", b"307") and codes.count(b"503") >= 15, codes
         assert growth < 150, f"{growth:.0f} MB queued for a client that never reads"  # old: ~300 MB
         assert srv.client.get("/api/health").json()["runner_alive"]
     finally:
+        for s in socks:
+            s.close()
         srv.stop()
 
 
@@ -300,7 +312,7 @@ def test_11_idle_sockets_cannot_starve_the_api_under_a_small_descriptor_limit():
 
         async def viewer_connects():
             ws = await viser_wire.connect(srv.viser_port)
-            await viser_wire.gui_elements(ws, {"Export CSV"})
+            await viser_wire.gui_elements(ws, {"PD force control (yank)"})
             await ws.close()
 
         viser_wire.run(viewer_connects())

@@ -1,0 +1,199 @@
+"""Number inputs that mean what they show.
+
+viser's number boxes parse what is typed on the client (``1e4`` becomes 14, ``1,5``
+becomes 15) and clamp what they show but not what they send. The panel's numbers are
+therefore text inputs parsed here, on the server, the way a scientist types them, and
+committed with Enter (each field is its own viser form). A value is either applied
+exactly as typed, and then shown as :func:`format_number` of the applied value, or
+refused with a message that names the field, the value and the rule, and the field
+returns to the applied value. Log sliders (beta, gamma, the wall's stiffness) snap to
+three significant digits, so what they apply is exactly what their label shows.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import core
+
+_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
+
+
+def parse_number(label: str, text: str) -> float:
+    """The number a scientist means by ``text``: ``3000``, ``1e4``, ``2.5E-3``, ``-0.5``,
+    ``.5``. ValueError naming ``label`` for anything else (``1,5``, ``abc``, ``inf``)."""
+    s = str(text).strip()
+    if _NUMBER.fullmatch(s):
+        v = float(s)
+        if math.isfinite(v):
+            return v
+        raise ValueError(f"{label} = {s!r}: must be a finite number (this one overflows)")
+    if re.fullmatch(r"[+-]?\d*,\d+([eE][+-]?\d+)?", s):
+        raise ValueError(f"{label} = {s!r}: not a number; write the decimal point as '.' "
+                         f"({s.replace(',', '.')})")
+    raise ValueError(f"{label} = {s!r}: not a number (write e.g. 3000, 1e4, 2.5E-3, -0.5)")
+
+
+def format_number(v: float) -> str:
+    """The shortest text that parses back to exactly ``v`` (``1e5``, ``0.0005``, ``2e-6``);
+    powers of ten from 1e6 and below 1e-4 in scientific notation."""
+    v = float(v)
+    if v == int(v) and abs(v) < 1e6:
+        return str(int(v))
+    if abs(v) >= 1e6 or abs(v) < 1e-4:
+        for digits in range(17):
+            s = f"{v:.{digits}e}"
+            if float(s) == v:
+                break
+        mant, exp = s.split("e")
+        return f"{mant}e{int(exp)}"
+    return repr(v)
+
+
+def format_sci(v: float, unit: str = "") -> str:
+    """A value for a label, two significant digits in powers of ten: ``1.0e5 N/m``."""
+    if v == 0 or not math.isfinite(v):
+        return f"{v:g} {unit}".strip()
+    e = math.floor(math.log10(abs(v)))
+    m = v / 10.0 ** e
+    if round(m, 1) >= 10.0:
+        m, e = m / 10.0, e + 1
+    return f"{m:.1f}e{e} {unit}".strip()
+
+
+def snap3(v: float) -> float:
+    """``v`` rounded to three significant digits (what a log slider applies)."""
+    return float(f"{v:.3g}")
+
+
+def filter_rule(name: str, value: float, f: core.FilterParams) -> None:
+    """Check the one filter gain the user changed against eqs. 40-42 with the other two
+    as they are, and name *that* gain's bound. The bounds on each, from
+    0 < alpha < 2 (40), 0 < beta < 4 - 2 alpha (41), 0 < gamma < 4 alpha beta/(2 - alpha) (42):
+
+    - alpha: 2 gamma/(4 beta + gamma) < alpha < min(2, (4 - beta)/2)
+    - beta:  gamma (2 - alpha)/(4 alpha) < beta < 4 - 2 alpha
+    - gamma: 0 < gamma < 4 alpha beta/(2 - alpha)
+    """
+    a, b, g = f.alpha, f.beta, f.gamma
+    if name == "alpha":
+        lo, hi = 2 * g / (4 * b + g), min(2.0, (4 - b) / 2)
+        why = (f"with beta = {b:g} and gamma = {g:g}, eqs. 40-42 need "
+               f"{lo:.6g} < alpha < {hi:.6g}")
+    elif name == "beta":
+        lo, hi = g * (2 - a) / (4 * a), 4 - 2 * a
+        why = (f"with alpha = {a:g} and gamma = {g:g}, eq. 41 needs beta < 4 - 2 alpha = {hi:.6g} "
+               f"and eq. 42 (gamma < 4 alpha beta/(2 - alpha)) needs beta > {lo:.6g}")
+    elif name == "gamma":
+        lo, hi = 0.0, 4 * a * b / (2 - a)
+        why = f"with alpha = {a:g} and beta = {b:g}, eq. 42 needs 0 < gamma < {hi:.6g}"
+    else:
+        return
+    if not lo < value < hi:
+        raise ValueError(f"{name} = {format_number(value)} refused: {why}")
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """A number the panel edits: its parameter name (for ``SimParams.replace``), label,
+    unit, how to read it from the parameters, and an optional log slider's range
+    (log10 of the value) beside the text field."""
+
+    name: str
+    label: str
+    unit: str
+    get: Callable[[core.SimParams], float]
+    hint: str = ""
+    log_range: tuple[float, float] | None = None
+    bounds: tuple[float, float] | None = None  # the panel's range (the API takes what core does)
+
+    def check(self, v: float) -> None:
+        """ValueError naming the value if it is outside :attr:`bounds`."""
+        if self.bounds is not None and not self.bounds[0] <= v <= self.bounds[1]:
+            lo, hi = self.bounds
+            raise ValueError(f"{self.name} = {format_number(v)}: outside the panel's range "
+                             f"[{format_number(lo)}, {format_number(hi)}] {self.unit}".rstrip())
+
+    @property
+    def title(self) -> str:
+        """The text field's label: name and unit."""
+        return f"{self.label} [{self.unit}]" if self.unit else self.label
+
+
+class NumberField:
+    """A text input in its own form (Enter commits) and, for log quantities, a slider;
+    ``apply(value)`` sends a value and raises ValueError to refuse it."""
+
+    def __init__(self, gui, spec: FieldSpec, value: float, apply: Callable[[float], None],
+                 refuse: Callable[[object, Exception], None]):
+        self.spec, self._apply, self._refuse = spec, apply, refuse
+        self.applied = float(value)
+        self.slider = None
+        if spec.log_range is not None:
+            lo, hi = spec.log_range
+            self.slider = gui.add_slider(self._slider_label(value), lo, hi, 0.05,
+                                         self._slider_pos(value),
+                                         hint="log10 slider; type exact values below")
+            self.slider.on_update(self._on_slider)
+        with gui.add_form(None) as form:
+            self.text = gui.add_text(spec.title, format_number(value),
+                                     hint=(spec.hint + "; " if spec.hint else "") + "Enter applies")
+        form.on_submit(self._on_submit)
+
+    def _slider_label(self, v: float) -> str:
+        return f"{self.spec.label} = {format_sci(v, self.spec.unit)}"
+
+    def _slider_pos(self, v: float) -> float:
+        lo, hi = self.spec.log_range
+        return float(min(hi, max(lo, round(math.log10(v) / 0.05) * 0.05))) if v > 0 else lo
+
+    def _commit(self, client, value: float) -> None:
+        try:
+            self.spec.check(value)
+            self._apply(value)
+        except ValueError as e:
+            self._refuse(client, e)
+            self.show(self.applied, force=True)
+            return
+        self.show(value, force=True)
+
+    async def _on_submit(self, event) -> None:
+        try:
+            v = parse_number(self.spec.name, self.text.value)
+        except ValueError as e:
+            self._refuse(event.client, e)
+            self.show(self.applied, force=True)
+            return
+        self._commit(event.client, v)
+
+    async def _on_slider(self, event) -> None:
+        if event.client is None:
+            return
+        lo, hi = self.spec.log_range
+        x = self.slider.value
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not (lo <= x <= hi):
+            self._refuse(event.client, ValueError(
+                f"{self.spec.name}: log10 = {x!r} is outside the slider's range [{lo:g}, {hi:g}]; "
+                f"type the value in the field below"))
+            self.show(self.applied, force=True)
+            return
+        self._commit(event.client, snap3(10.0 ** x))
+
+    def show(self, value: float, force: bool = False) -> None:
+        """Show the applied ``value`` (programmatic updates: the callbacks ignore them)."""
+        value = float(value)
+        if not force and value == self.applied:
+            return
+        self.applied = value
+        text = format_number(value)
+        if self.text.value != text:
+            self.text.value = text
+        if self.slider is not None:
+            pos, label = self._slider_pos(value), self._slider_label(value)
+            if self.slider.value != pos:
+                self.slider.value = pos
+            if self.slider.label != label:
+                self.slider.label = label

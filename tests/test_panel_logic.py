@@ -1,0 +1,174 @@
+"""The panel's logic without a browser: number parsing and formatting, the filter rule
+that names the changed gain, the chart ranges and window, strike scoring against
+closed-form signals, the CSV export, the experiments' verdicts read from results.json."""
+
+from __future__ import annotations
+
+import json
+import math
+import types
+
+import numpy as np
+import pytest
+
+import core
+from app import charts, experiments, impact, inputs, panel, scene
+
+
+@pytest.mark.parametrize("text,value", [("1e4", 1e4), ("2.5E-3", 2.5e-3), ("-0.5", -0.5), (" 3000 ", 3000.0),
+                                        (".5", 0.5), ("+7", 7.0), ("1.e2", 100.0)])
+def test_numbers_parse_the_way_a_scientist_types_them(text, value):
+    assert inputs.parse_number("y1", text) == value
+
+
+@pytest.mark.parametrize("text,why", [("1,5", "decimal point as '.' (1.5)"), ("abc", "not a number"),
+                                      ("", "not a number"), ("1e400", "finite"), ("nan", "not a number"),
+                                      ("1e4x", "not a number")])
+def test_what_is_not_a_number_is_refused_with_the_field_and_the_text(text, why):
+    with pytest.raises(ValueError, match=r"^y1 = ") as e:
+        inputs.parse_number("y1", text)
+    assert repr(text.strip()) in str(e.value) and why in str(e.value)
+
+
+@pytest.mark.parametrize("v", [1e5, 5e-4, 2e-6, 3000.0, 0.35, 10 ** -3.25, 1.0 / 3.0, -0.5, 1e-300,
+                               123456789.0])
+def test_a_formatted_value_parses_back_to_exactly_that_value(v):
+    assert inputs.parse_number("x", inputs.format_number(v)) == v
+
+
+def test_formatting_is_short_and_log_labels_read_in_their_unit():
+    assert inputs.format_number(1e5) == "100000" and inputs.format_number(2e-6) == "2e-6"
+    assert inputs.format_number(5e-4) == "0.0005" and inputs.format_number(1e7) == "1e7"
+    assert inputs.format_sci(1e5, "N/m") == "1.0e5 N/m" and inputs.format_sci(31622.8, "N/m") == "3.2e4 N/m"
+    assert inputs.format_sci(9.96e4, "N/m") == "1.0e5 N/m"
+    assert inputs.snap3(10 ** -3.25) == 0.000562
+
+
+def test_the_filter_rule_names_the_gain_that_was_changed():
+    f = core.FilterParams()  # Table I: alpha, beta = 5e-4, gamma = 2e-6
+    lo = f.gamma * (2 - f.alpha) / (4 * f.alpha)  # eq. 42 solved for beta
+    with pytest.raises(ValueError, match=r"^beta = 1e-6 refused: .* needs beta > ") as e:
+        inputs.filter_rule("beta", 1e-6, f)
+    assert f"{lo:.6g}" in str(e.value)
+    inputs.filter_rule("beta", lo * 1.01, f)  # just inside: accepted by the rule ...
+    core.FilterParams(alpha=f.alpha, beta=lo * 1.01, gamma=f.gamma)  # ... and by core
+    with pytest.raises(ValueError):
+        core.FilterParams(alpha=f.alpha, beta=lo * 0.99, gamma=f.gamma)  # core agrees at the bound
+    with pytest.raises(ValueError, match=r"^gamma = 1 refused: .*eq. 42 needs 0 < gamma < "):
+        inputs.filter_rule("gamma", 1.0, f)
+    with pytest.raises(ValueError, match=r"^alpha = 2.5 refused"):
+        inputs.filter_rule("alpha", 2.5, f)
+    lo_a = 2 * f.gamma / (4 * f.beta + f.gamma)
+    inputs.filter_rule("alpha", lo_a * 1.01, f)
+    core.FilterParams(alpha=lo_a * 1.01, beta=f.beta, gamma=f.gamma)
+
+
+def test_the_chart_window_follows_wall_time():
+    assert charts.window_s(1.0) == 4.0 and charts.window_s(0.05) == pytest.approx(0.2)
+    assert charts.window_s(0.01) == charts.MIN_WINDOW_S
+
+
+def test_a_chart_range_never_zooms_below_its_minimum_span_and_holds_still():
+    lo, hi = charts.y_range(5.4990, 5.4995, 1.0, None)  # an encoder count of noise at 5.5 mm
+    assert hi - lo >= 1.0 and lo < 5.499 and hi > 5.4995
+    assert charts.y_range(5.3, 5.7, 1.0, (lo, hi)) == (lo, hi)  # inside: kept
+    lo2, hi2 = charts.y_range(0.0, 40.0, 1.0, (lo, hi))  # an impact: widened
+    assert lo2 <= 0.0 and hi2 >= 40.0
+
+
+def _ringing(t0=0.1, f_final=5.8, amp=30.0, zeta=0.1, wn=2 * math.pi * 40, T=1e-4, dur=0.6):
+    t = np.arange(0, dur, T)
+    tau = t - t0
+    wd = wn * math.sqrt(1 - zeta ** 2)
+    f = np.where(tau >= 0, f_final + amp * np.exp(-zeta * wn * tau) * np.sin(wd * tau + 1e-3), 0.0)
+    return t, np.maximum(f, 0.0), wn, zeta, wd
+
+
+def test_strike_scores_match_a_damped_oscillation_in_closed_form():
+    t, f, wn, zeta, wd = _ringing(f_final=30.0, amp=25.0)
+    s = impact.score_strike(t, f, np.linspace(0, 1e-3, len(t)), 0.1, 0.6)
+    assert s.peak_N == pytest.approx(30.0 + 25.0 * math.exp(-zeta * wn * (math.pi / 2) / wd), rel=0.02)
+    # the envelope 25 e^(-zeta wn tau) falls below 5 % of the 30 N step at tau = ln(25/1.5)/(zeta wn)
+    bound = math.log(25.0 / 1.5) / (zeta * wn)
+    assert bound - 1.0 / (wd / (2 * math.pi)) < s.settling_s <= bound + 1e-3
+    # full swings beyond the band: one per period until the envelope is inside it
+    assert abs(s.oscillations - round(bound * wd / (2 * math.pi))) <= 1
+    assert s.depth_gain_m == pytest.approx(1e-3 * (0.6 - 0.1) / 0.6, rel=0.01)
+
+
+def test_strike_onsets_merge_bounces_and_split_strikes():
+    t = np.arange(0, 1.0, 1e-4)
+    f = np.zeros_like(t)
+    for a, b in ((0.1, 0.11), (0.13, 0.14), (0.5, 0.52)):  # a bounce 20 ms later, then a strike
+        f[(t >= a) & (t < b)] = 10.0
+    on = impact.strike_onsets(t, f)
+    assert np.allclose(on, [0.1, 0.5], atol=2e-4)
+    assert len(impact.strike_onsets(t[t >= 0.12], f[t >= 0.12], before=0.1099)) == 1  # 0.13 is a bounce
+
+
+def _view(compare=False):
+    p = core.SimParams()
+    return types.SimpleNamespace(force_control="PD", scenario=core.SCENARIOS["wall"], operator="robot",
+                                 t=1.234, params=p, compare=compare)
+
+
+def test_the_csv_export_has_the_run_parameters_units_and_twin_and_no_tiny_numbers():
+    n = len(core.CHANNELS)
+    main = np.ones((n, 5)) * 0.25
+    main[3, 2] = 3.5e-46
+    main[4, 1] = -1e-320
+    twin = np.full((n, 3), 2.0)
+    text = panel.csv_text(main, twin, _view(True))
+    lines = text.splitlines()
+    assert lines[0].startswith("# yanksim export: scenario wall, force control PD, twin in P")
+    assert "controller.y1=" in lines[1] and "environment.wall_stiffness_Npm=100000.0" in lines[1]
+    for c in core.CHANNELS:
+        assert f"{c}: {core.CHANNEL_DOC[c]}" in lines[2]
+    header = lines[3].split(",")
+    assert header == list(core.CHANNELS) + [f"twin_{c}" for c in core.CHANNELS]
+    rows = [r.split(",") for r in lines[4:]]
+    assert len(rows) == 5 and rows[2][3] == "0" and rows[1][4] in ("0", "-0")
+    assert rows[0][n] == "" and rows[2][n] == "2" and rows[4][0] == "0.25"
+    assert "e-46" not in text and "e-320" not in text
+    assert panel.csv_name(_view()).startswith("yanksim_wall_PD_") and panel.csv_name(_view()).endswith(".csv")
+
+
+def test_every_experiment_verdict_is_formatted_from_results_json(tmp_path):
+    r = experiments.load_results()
+    assert r, "docs/results/results.json is part of the repository"
+    robot = r["exp1"]["operators"]["robot"]
+    ex1 = experiments.verdict_text(experiments.PRESETS[0], r)
+    assert f"P {robot['P']['settling_5pct_s']['median']:.3g} s" in ex1
+    assert f"PD {robot['PD']['settling_5pct_s']['median']:.3g} s" in ex1
+    faster = next(p for p in experiments.PRESETS if p.title.startswith("PD settles faster"))
+    reg = next(g for g in r["contact"]["regions"] if g["scale"] == 3.0 and g["k_lo"] <= 1000 <= g["k_hi"])
+    assert reg["verdict"] == "PD faster"
+    assert f"{reg['ratio_min']:.2f}-{reg['ratio_max']:.2f}" in experiments.verdict_text(faster, r)
+    unstable = next(p for p in experiments.PRESETS if p.title.startswith("PD unstable"))
+    assert "PD unstable" in experiments.verdict_text(unstable, r)
+    for p in experiments.PRESETS:  # a missing number says how to get it
+        assert experiments.MISSING in experiments.verdict_text(p, {})
+        experiments.preset_params(p)  # every preset is valid for core
+    bad = tmp_path / "results.json"
+    bad.write_text(json.dumps({"exp1": {}}))
+    assert experiments.load_results(bad) == {"exp1": {}} and experiments.load_results(tmp_path / "no") == {}
+
+
+def test_the_camera_backs_off_on_a_narrow_canvas():
+    pos1, look = scene.camera_pose(1.0)
+    pos_n, _ = scene.camera_pose(0.4)
+    d1 = np.linalg.norm(np.subtract(pos1, look))
+    dn = np.linalg.norm(np.subtract(pos_n, look))
+    assert dn == pytest.approx(d1 * scene.FIT_ASPECT / 0.4)
+
+
+def test_the_wall_looks_like_what_its_stiffness_is():
+    assert scene.wall_look(10.0)[2] == "foam" and scene.wall_look(1e5)[2] == "steel"
+    assert scene.wall_look(10.0)[0] != scene.wall_look(1e5)[0] and scene.wall_look(10.0)[1] < 1.0
+
+
+def test_the_spring_is_drawn_compressing():
+    a = scene.spring_points(0.3, 0.8, 0.0, 0.0)
+    b = scene.spring_points(0.5, 0.8, 0.0, 0.0)
+    assert a[:, :, 0].min() == pytest.approx(0.3) and b[:, :, 0].min() == pytest.approx(0.5)
+    assert len(a) == len(b)  # the same turns in less length
