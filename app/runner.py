@@ -66,6 +66,7 @@ class RunnerView:
     stats: StatsSnapshot
     errors: int
     published_at: float = 0.0  # the runner's clock (monotonic) when this view was made
+    robot_x: float = 0.0  # the operator robot's position [m] (drawn in the scene)
 
     @property
     def force_control(self) -> str:
@@ -327,7 +328,8 @@ class Runner:
             paused=self._pacer.paused, speed=self._pacer.speed, t=sim.t, steps=sim.steps,
             nail_depth=sim.nail_depth, fault=pair.fault, faults=pair.faults,
             mode_switches=tuple(pair.mode_switches), stats=self._stats.snapshot(self.clock()),
-            errors=self.errors.value, published_at=self.clock())
+            errors=self.errors.value, published_at=self.clock(),
+            robot_x=float(sim.S[0].robot.x))
 
     def _publish(self) -> None:
         self.view = self._build_view()  # one reference assignment: readers see old or new
