@@ -291,6 +291,7 @@ def markdown(R: dict) -> str:
 
 
 def main(argv=None) -> int:
+    """`python -m app.report_transparency --out DIR`: the transparency section on its own."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="docs/results")
     ap.add_argument("--quick", action="store_true")
