@@ -1,6 +1,9 @@
 """The "Replay" folder of the control panel: the last 10 s of the live run's hand input,
 replayed headless through the other force-control mode (core.replay), drawn beside
-what the live run did, with both runs' figures (issue 14).
+what the live run did, with both runs' figures (issue 14): the slave's force over the
+10 s, and the impact view's strikes (app.impact: onsets, peak force, settling time,
+oscillations, nail depth gained) scored in both runs, with the last strike of each
+overlaid on its own onset.
 
 The replay runs on a worker thread (one at a time; a click while one runs is refused
 with a notification), never on the runner's thread or viser's event loop: it reads the
@@ -20,12 +23,13 @@ import core
 from core.envelope import minmax_envelope
 from core.metrics import settling_time
 
+from .impact import AFTER_S, BEFORE_S, SCORE_S, score_strike, strike_onsets
 from .pair import other_mode
 
 log = logging.getLogger("yanksim.panel")
 REPLAY_S = 10.0
 COLUMNS = 300
-CHANNELS = ("t", "x_s", "f_s")
+CHANNELS = ("t", "x_s", "f_s", "f_env", "nail_depth")
 
 
 def compare(live: np.ndarray, replayed: core.Result) -> dict:
@@ -47,7 +51,23 @@ def compare(live: np.ndarray, replayed: core.Result) -> dict:
                      "settling_s": float(ts)}
     out["x_s_end_m"] = {"live": float(live[1, first + n - 1]) if n else float("nan"),
                         "replay": float(replayed.x_s[n - 1]) if n else float("nan")}
+    for name, f_env, depth in (("live", live[3, first:first + n], live[4, first:first + n]),
+                               ("replay", replayed.f_env[:n], replayed.nail_depth[:n])):
+        out[name]["strikes"] = strikes(t, f_env, depth)
     return out
+
+
+def strikes(t: np.ndarray, f_env: np.ndarray, depth: np.ndarray) -> dict:
+    """The impact view's strikes in one run: onsets, each scored until the next (at most
+    SCORE_S), and the last one's window (BEFORE_S before to AFTER_S after its onset)."""
+    onsets = strike_onsets(t, f_env) if len(t) else np.empty(0)
+    ends = np.r_[onsets[1:], np.inf] if len(onsets) else onsets
+    scores = [score_strike(t, f_env, depth, t0, min(t1, t0 + SCORE_S)) for t0, t1 in zip(onsets, ends)]
+    last = None
+    if len(onsets):
+        sel = (t >= onsets[-1] - BEFORE_S) & (t < onsets[-1] + AFTER_S)
+        last = {"t": t[sel] - onsets[-1], "f_env": f_env[sel]}
+    return {"onsets": onsets, "scores": scores, "last": last}
 
 
 class ReplayFolder:
@@ -67,6 +87,13 @@ class ReplayFolder:
                  uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
                 title="Slave reaction force f_s [N]: live vs replay",
                 scales={"x": uplot.Scale(time=False)}, aspect=2.0)
+            self.impact = gui.add_uplot(
+                tuple(np.zeros(2) for _ in range(3)),
+                (uplot.Series(label="t - onset [s]"),
+                 uplot.Series(label="live", stroke="#f39c12", width=1.5),
+                 uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
+                title="Last strike, each on its own onset: true contact force f_env [N]",
+                scales={"x": uplot.Scale(time=False, range=(-BEFORE_S, AFTER_S))}, aspect=2.0)
         self._busy = threading.Lock()
         self.last: dict | None = None  # the latest comparison (for tests and the curious)
 
@@ -110,14 +137,35 @@ class ReplayFolder:
         xd, yd = minmax_envelope(c["t"], np.vstack([c["live"]["force"], c["replay"]["force"]]), COLUMNS)
         self.chart.data = (xd, *yd)
 
+        self._show_impacts(c)
+
         def fig(name):
             d = c[name]
             ts = "never" if not np.isfinite(d["settling_s"]) else f"{d['settling_s']:.3f} s"
-            return f"peak {d['peak_N']:.2f} N, settles (5 %) in {ts}"
+            st = d["strikes"]["scores"]
+            if st:
+                med = lambda k: float(np.nanmedian([getattr(x, k) for x in st]))  # noqa: E731
+                depth = sum(x.depth_gain_m for x in st if np.isfinite(x.depth_gain_m))
+                strikes_txt = (f"; {len(st)} strikes: median peak {med('peak_N'):.2f} N, median settling "
+                               f"{med('settling_s'):.3f} s, nail +{1e3 * depth:.2f} mm")
+            else:
+                strikes_txt = "; no strikes"
+            return f"peak {d['peak_N']:.2f} N, settles (5 %) in {ts}{strikes_txt}"
         m = c["modes"]
         self.summary.content = (f"**live ({m['live']})**: {fig('live')}  \n"
                                 f"**replay ({m['replay']})**: {fig('replay')}  \n"
                                 f"over the last {-c['t'][0]:.1f} s")
+
+    def _show_impacts(self, c: dict) -> None:
+        a, b = c["live"]["strikes"]["last"], c["replay"]["strikes"]["last"]
+        if a is None and b is None:
+            return
+        # one time base (the live strike's, else the replay's); the other resampled onto it
+        base = a if a is not None else b
+        t = base["t"]
+        ys = [np.interp(t, w["t"], w["f_env"], left=np.nan, right=np.nan) if w is not None
+              else np.full(t.shape, np.nan) for w in (a, b)]
+        self.impact.data = (t, *[np.nan_to_num(y) for y in ys])
 
 
 def add_replay_folder(panel) -> ReplayFolder:
