@@ -41,13 +41,14 @@ from .replay import InputLog, InputRecorder, replay
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
 from .sweep import StudyInterrupted, study, sweep  # (imports core.designs and core.batch too)
+from .transparency import Transparency, transparency  # core.transparency is the function, as core.sweep
 
 __all__ = [
     "ARCHITECTURES", "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
     "PASSIVITY_MODES", "ChannelParams", "ControllerParams", "EnvironmentParams", "FilterParams",
     "ObserverParams", "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
     "InputLog", "InputRecorder", "replay", "Result", "Simulation", "simulate",
-    "StudyInterrupted", "study", "sweep",
+    "StudyInterrupted", "study", "sweep", "Transparency", "transparency",
     "architectures", "batch", "channel", "controller", "designs", "environments", "filters", "guard",
     "metrics", "observers", "operators", "passivity", "plant", "records",
 ]

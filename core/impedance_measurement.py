@@ -1,5 +1,5 @@
 """The transmitted impedance measured on the nonlinear 10 kHz simulation, to check
-:func:`core.transparency.transparency` against.
+:func:`core.transparency` against.
 
 The operator is a pure force source (``constant``) whose force is set every control
 period to a preload plus a multisine,

@@ -125,7 +125,8 @@ def environment_of(params, environment) -> Environment:
         if environment == "wall":
             return Environment("wall", e.wall_stiffness_Npm, e.wall_damping_Nspm)
         raise ValueError(f"environment={environment!r}: must be one of {ENVIRONMENT_KINDS}, a "
-                         f"(kind, stiffness_Npm, damping_Nspm) tuple or a core.transparency.Environment")
+                         f"(kind, stiffness_Npm, damping_Nspm) tuple or an Environment "
+                         f"(from core.transparency import Environment)")
     if isinstance(environment, (tuple, list)) and 1 <= len(environment) <= 3:
         return Environment(*environment)
     raise ValueError(f"environment={environment!r}: must be a name, a (kind, k, d) tuple or an Environment")

@@ -1,15 +1,17 @@
 """core.transparency: the hybrid matrix and Z_t of the linearised sampled loop, checked
 against the nonlinear simulation (core.impedance_measurement) and closed forms."""
 
+import importlib
 import math
 
 import numpy as np
 import pytest
 
 import core
-from core import transparency as TR
 from core.impedance_measurement import measure
 from core.params import SimParams
+
+TR = importlib.import_module("core.transparency")  # the module (core.transparency is the function)
 
 CHECK_DELAY_S = 0.001
 CHECK_WALL = {"wall_stiffness_Npm": 2000.0, "wall_damping_Nspm": 20.0}
