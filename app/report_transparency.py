@@ -26,6 +26,7 @@ CHECK_DELAY_S = 0.001  # the non-zero delay of the agreement check
 CHECK_WALL = {"wall_stiffness_Npm": 2000.0, "wall_damping_Nspm": 20.0}
 ATLAS_DELAYS_S = (0.0, 0.002, 0.005, 0.01)
 ENCODER_COUNTS_MIN = 1.0  # "above the encoder's resolution": an amplitude of at least one count
+DENSE_HZ = np.geomspace(0.5, 100.0, 100)  # the model's curve in the figure
 
 
 def _f(v):
@@ -37,7 +38,7 @@ def agreement_rows(params=None) -> list[dict]:
     nonlinear measurement (core.impedance_measurement) on a 2000 N/m, 20 N s/m wall."""
     import core
     from core.impedance_measurement import measure
-    from core.transparency import transparency
+    from core.transparency import transparency, two_port
 
     base = (params or core.SimParams()).replace(**CHECK_WALL)
     rows = []
@@ -45,7 +46,9 @@ def agreement_rows(params=None) -> list[dict]:
         for d in (0.0, CHECK_DELAY_S):
             p = base.replace(architecture=arch, delay_s=d)
             m = measure(p, "wall")
-            tr = transparency(p, m.frequencies_hz, "wall")
+            port = two_port(p)
+            tr = transparency(p, m.frequencies_hz, "wall", port=port)
+            dense = transparency(p, DENSE_HZ, "wall", port=port)  # the model's curve, for the figure
             ratio = m.Z_t / tr.Z_t
             above = m.counts >= ENCODER_COUNTS_MIN
             db = np.abs(20 * np.log10(np.abs(ratio)))
@@ -56,6 +59,8 @@ def agreement_rows(params=None) -> list[dict]:
                 "measured_db": (20 * np.log10(np.abs(m.Z_t))).tolist(),
                 "measured_deg": np.degrees(np.angle(m.Z_t)).tolist(),
                 "Z_e_db": tr.magnitude_db("Z_e").tolist(),
+                "dense_hz": DENSE_HZ.tolist(), "dense_db": dense.magnitude_db().tolist(),
+                "dense_deg": dense.phase_deg().tolist(), "dense_Z_e_db": dense.magnitude_db("Z_e").tolist(),
                 "counts": m.counts.tolist(), "above": above.tolist(), "n_above": int(np.sum(above)),
                 "max_db": _f(float(np.max(db[above]))) if above.any() else None,
                 "max_deg": _f(float(np.max(deg[above]))) if above.any() else None,
@@ -113,12 +118,13 @@ def _bode_figure(outdir: Path, rows) -> str:
             f = np.array(r["frequencies_hz"])
             ls, c = ("-", "C0") if r["delay_s"] == 0 else ("--", "C3")
             lab = f"{1e3 * r['delay_s']:g} ms"
-            ax[0, j].semilogx(f, r["model_db"], ls, color=c, label=f"core.transparency, {lab}")
+            fd = np.array(r["dense_hz"])
+            ax[0, j].semilogx(fd, r["dense_db"], ls, color=c, label=f"core.transparency, {lab}")
             ax[0, j].semilogx(f, r["measured_db"], "o", color=c, mfc="none", label=f"simulation, {lab}")
-            ax[1, j].semilogx(f, r["model_deg"], ls, color=c)
+            ax[1, j].semilogx(fd, r["dense_deg"], ls, color=c)
             ax[1, j].semilogx(f, r["measured_deg"], "o", color=c, mfc="none")
         z = next(r for r in rows if r["architecture"] == arch)
-        ax[0, j].semilogx(z["frequencies_hz"], z["Z_e_db"], "k:", label="Z_e (wall)")
+        ax[0, j].semilogx(z["dense_hz"], z["dense_Z_e_db"], "k:", label="Z_e (wall)")
         ax[0, j].set_title(arch)
         ax[1, j].set_xlabel("frequency [Hz]")
     ax[0, 0].set_ylabel("|Z_t| [dB re 1 N s/m]")

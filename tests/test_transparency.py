@@ -136,3 +136,25 @@ def test_zwidth_linear_critical_delay_matches_the_simulation():
     a, fp = c
     assert a["verified"] and abs(a["linear_periods"] - a["nonlinear_unstable"]) <= 1.0
     assert fp["linear_delay_s"] == 0.0 and fp["nonlinear_unstable"] == 0
+
+
+def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers():
+    """results.md's agreement table (app.report_transparency, run by yanksim reproduce):
+    every architecture at 0 and 1 ms within 1 dB and 5 degrees at >= 8 frequencies above
+    the encoder's resolution, and each row printed from those numbers."""
+    import json
+    from pathlib import Path
+
+    from app.report_transparency import markdown
+
+    root = Path(__file__).resolve().parent.parent
+    R = json.loads((root / "docs" / "results" / "results.json").read_text())["transparency"]
+    rows = R["agreement"]
+    assert {(r["architecture"], r["delay_s"]) for r in rows} == {
+        (a, d) for a in core.ARCHITECTURES for d in (0.0, CHECK_DELAY_S)}
+    md = markdown(R)
+    for r in rows:
+        assert r["n_above"] >= 8 and r["max_db"] <= 1.0 and r["max_deg"] <= 5.0, r["architecture"]
+        assert (f"| {r['architecture']} | {1e3 * r['delay_s']:g} | {r['n_above']} of {len(r['counts'])} | "
+                f"{r['max_db']:.2f} | {r['max_deg']:.2f} |") in md
+    assert md in (root / "docs" / "results" / "results.md").read_text()
