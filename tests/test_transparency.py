@@ -1,15 +1,17 @@
 """core.transparency: the hybrid matrix and Z_t of the linearised sampled loop, checked
 against the nonlinear simulation (core.impedance_measurement) and closed forms."""
 
+import importlib
 import math
 
 import numpy as np
 import pytest
 
 import core
-from core import transparency as TR
 from core.impedance_measurement import measure
 from core.params import SimParams
+
+TR = importlib.import_module("core.transparency")  # the module (core.transparency is the function)
 
 CHECK_DELAY_S = 0.001
 CHECK_WALL = {"wall_stiffness_Npm": 2000.0, "wall_damping_Nspm": 20.0}
@@ -134,3 +136,25 @@ def test_zwidth_linear_critical_delay_matches_the_simulation():
     a, fp = c
     assert a["verified"] and abs(a["linear_periods"] - a["nonlinear_unstable"]) <= 1.0
     assert fp["linear_delay_s"] == 0.0 and fp["nonlinear_unstable"] == 0
+
+
+def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers():
+    """results.md's agreement table (app.report_transparency, run by yanksim reproduce):
+    every architecture at 0 and 1 ms within 1 dB and 5 degrees at >= 8 frequencies above
+    the encoder's resolution, and each row printed from those numbers."""
+    import json
+    from pathlib import Path
+
+    from app.report_transparency import markdown
+
+    root = Path(__file__).resolve().parent.parent
+    R = json.loads((root / "docs" / "results" / "results.json").read_text())["transparency"]
+    rows = R["agreement"]
+    assert {(r["architecture"], r["delay_s"]) for r in rows} == {
+        (a, d) for a in core.ARCHITECTURES for d in (0.0, CHECK_DELAY_S)}
+    md = markdown(R)
+    for r in rows:
+        assert r["n_above"] >= 8 and r["max_db"] <= 1.0 and r["max_deg"] <= 5.0, r["architecture"]
+        assert (f"| {r['architecture']} | {1e3 * r['delay_s']:g} | {r['n_above']} of {len(r['counts'])} | "
+                f"{r['max_db']:.2f} | {r['max_deg']:.2f} |") in md
+    assert md in (root / "docs" / "results" / "results.md").read_text()
