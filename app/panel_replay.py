@@ -62,7 +62,8 @@ def strikes(t: np.ndarray, f_env: np.ndarray, depth: np.ndarray) -> dict:
     SCORE_S), and the last one's window (BEFORE_S before to AFTER_S after its onset)."""
     onsets = strike_onsets(t, f_env) if len(t) else np.empty(0)
     ends = np.r_[onsets[1:], np.inf] if len(onsets) else onsets
-    scores = [score_strike(t, f_env, depth, t0, min(t1, t0 + SCORE_S)) for t0, t1 in zip(onsets, ends)]
+    scores = [score_strike(t, f_env, depth, t0, min(t1, t0 + SCORE_S))
+              for t0, t1 in zip(onsets, ends, strict=True)]
     last = None
     if len(onsets):
         sel = (t >= onsets[-1] - BEFORE_S) & (t < onsets[-1] + AFTER_S)

@@ -133,7 +133,9 @@ def _io_indices(sim: Simulation):
     return names, np.asarray(mem + rin), np.asarray(mem + sout)
 
 
-def _period(S, P, idx_in, idx_out, x):
+def period_map(S, P, idx_in, idx_out, x):
+    """One control period of the kernel from state S with the slots ``idx_in`` set to
+    ``x``: the slots ``idx_out`` after it (the map the linearisations differentiate)."""
     s = S.copy()
     flat = s.view(np.ndarray).view(np.float64)
     flat[idx_in] = x
@@ -142,7 +144,9 @@ def _period(S, P, idx_in, idx_out, x):
     return flat[idx_out].copy()
 
 
-def _jacobian(S, P, idx_in, idx_out, rel_eps=1e-6, abs_eps=1e-8):
+def period_jacobian(S, P, idx_in, idx_out, rel_eps=1e-6, abs_eps=1e-8):
+    """d(period_map at idx_out)/d(state at idx_in) at S, central differences with steps
+    abs_eps + rel_eps |x_j|."""
     x0 = np.asarray(S).view(np.float64)[idx_in].copy()
     J = np.empty((len(idx_out), len(idx_in)))
     for j in range(len(idx_in)):
@@ -150,7 +154,7 @@ def _jacobian(S, P, idx_in, idx_out, rel_eps=1e-6, abs_eps=1e-8):
         xp, xm = x0.copy(), x0.copy()
         xp[j] += h
         xm[j] -= h
-        J[:, j] = (_period(S, P, idx_in, idx_out, xp) - _period(S, P, idx_in, idx_out, xm)) / (2 * h)
+        J[:, j] = (period_map(S, P, idx_in, idx_out, xp) - period_map(S, P, idx_in, idx_out, xm)) / (2 * h)
     return J
 
 
@@ -172,13 +176,13 @@ def broken_loop(params, scenario, settle_s: float = 2.0, iters: int = 8, tol: fl
     res = math.inf
     for _ in range(iters):
         x = flat[idx_in].copy()
-        r = _period(S, sim.P, idx_in, idx_out, x) - x
+        r = period_map(S, sim.P, idx_in, idx_out, x) - x
         res = float(np.max(np.abs(r) / (1.0 + np.abs(x))))
         if res < tol:
             break
-        J = _jacobian(S, sim.P, idx_in, idx_out)
+        J = period_jacobian(S, sim.P, idx_in, idx_out)
         flat[idx_in] = x - np.linalg.solve(J - np.eye(len(x)), r)
-    J = _jacobian(S, sim.P, idx_in, idx_out)
+    J = period_jacobian(S, sim.P, idx_in, idx_out)
     n = len(names)
     return BrokenLoop(A=J[:n, :n], B=J[:n, n:], C=J[n:, :n], D=J[n:, n:], T=T, fields=names,
                       converged=bool(res < tol), residual=res, state=S)

@@ -63,9 +63,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .delay_analysis import NO_QUANT, _io_indices
-from .kernel import advance
-from .records import PARAMS, flat_index, new_samples
+from .delay_analysis import NO_QUANT, _io_indices, period_jacobian, period_map
+from .records import PARAMS, flat_index
 from .scenarios import Scenario
 from .simulation import Simulation
 
@@ -185,25 +184,10 @@ class TwoPort:
         return out, cond
 
 
-def _period(S, P, idx_in, idx_out, x):
-    s = S.copy()
-    flat = s.view(np.ndarray).view(np.float64)
-    flat[idx_in] = x
-    s[0].fault = 0
-    advance(s, P, new_samples(1), 0, 1)
-    return flat[idx_out].copy()
-
-
 def _jacobians(S, P, idx_in, idx_out, rel_eps=1e-6, abs_eps=1e-8):
     """d(next state at idx_out)/d(state at idx_in) and d/d(loads), central differences."""
     x0 = np.asarray(S).view(np.float64)[idx_in].copy()
-    J = np.empty((len(idx_out), len(idx_in)))
-    for j in range(len(idx_in)):
-        h = abs_eps + rel_eps * abs(x0[j])
-        xp, xm = x0.copy(), x0.copy()
-        xp[j] += h
-        xm[j] -= h
-        J[:, j] = (_period(S, P, idx_in, idx_out, xp) - _period(S, P, idx_in, idx_out, xm)) / (2 * h)
+    J = period_jacobian(S, P, idx_in, idx_out, rel_eps, abs_eps)
     Ju = np.empty((len(idx_out), len(_LOADS)))
     for j, name in enumerate(_LOADS):
         k = flat_index(PARAMS, name)
@@ -211,7 +195,7 @@ def _jacobians(S, P, idx_in, idx_out, rel_eps=1e-6, abs_eps=1e-8):
         for du in (_LOAD_STEP_N, -_LOAD_STEP_N):
             Pd = np.array(P, copy=True)
             Pd.view(np.ndarray).view(np.float64)[k] += du
-            cols.append(_period(S, Pd, idx_in, idx_out, x0))
+            cols.append(period_map(S, Pd, idx_in, idx_out, x0))
         Ju[:, j] = _LOAD_SIGN[j] * (cols[0] - cols[1]) / (2 * _LOAD_STEP_N)
     return J, Ju
 
@@ -237,7 +221,7 @@ def two_port(params, settle_periods: int = 20) -> TwoPort:
     names, idx_in, idx_out = _io_indices(sim)
     S = sim.S.copy()
     x0 = S.view(np.ndarray).view(np.float64)[idx_in]
-    r = _period(S, sim.P, idx_in, idx_out, x0) - x0
+    r = period_map(S, sim.P, idx_in, idx_out, x0) - x0
     residual = float(np.max(np.abs(r) / (1.0 + np.abs(x0))))
     J, Ju = _jacobians(S, sim.P, idx_in, idx_out)
     n = len(names)
