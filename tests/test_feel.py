@@ -65,28 +65,23 @@ def test_a_feel_feed_outlives_the_http_head_deadline_and_the_ninth_is_refused(se
     """The page's feed must not be closed by the HTTP server's deadline for request heads
     (app.connections: 5 s; it once was, and the page reconnected every 5 s), and the
     number of feeds is capped (each copies samples at FEED_HZ)."""
-    import asyncio
-
-    import websockets
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect  # sync: the browser tests' loop may be running
 
     from app.connections import HEAD_TIMEOUT_S
     from app.feel import MAX_CLIENTS
 
     url = server.url.replace("http://", "ws://") + "/ws/feel"
-
-    async def run():
-        socks = [await websockets.connect(url) for _ in range(MAX_CLIENTS)]
-        try:
-            extra = await websockets.connect(url)
-            with pytest.raises(websockets.ConnectionClosed) as closed:
-                await asyncio.wait_for(extra.recv(), 5.0)
-            assert closed.value.rcvd.code == 1013
-            t0 = time.monotonic()
-            while time.monotonic() - t0 < HEAD_TIMEOUT_S + 2.0:
-                for s in socks:
-                    await asyncio.wait_for(s.recv(), 5.0)  # every feed still flowing
-        finally:
+    socks = [connect(url) for _ in range(MAX_CLIENTS)]
+    try:
+        extra = connect(url)
+        with pytest.raises(ConnectionClosed) as closed:
+            extra.recv(timeout=5.0)
+        assert closed.value.rcvd.code == 1013
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < HEAD_TIMEOUT_S + 2.0:
             for s in socks:
-                await s.close()
-
-    asyncio.run(run())
+                s.recv(timeout=5.0)  # every feed still flowing
+    finally:
+        for s in socks:
+            s.close()
