@@ -300,3 +300,4 @@ def test_one_click_exports_a_csv_with_units_parameters_and_the_twin(server, page
     # a bad request names the rule; it does not export
     r = server.client.get(f"http://127.0.0.1:{server.viser_port}/export.csv?seconds=1e9")
     assert r.status_code == 400 and "seconds = 1e+09: must be in [1, 30]" in r.text
+

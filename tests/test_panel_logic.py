@@ -172,3 +172,26 @@ def test_the_spring_is_drawn_compressing():
     b = scene.spring_points(0.5, 0.8, 0.0, 0.0)
     assert a[:, :, 0].min() == pytest.approx(0.3) and b[:, :, 0].min() == pytest.approx(0.5)
     assert len(a) == len(b)  # the same turns in less length
+
+
+def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swings():
+    """The 'Hammer the nail yourself' hand, swung as a mouse sends it: the target
+    updated at 20 Hz along a raised cosine 0 -> 80 mm -> 0 every 0.8 s (the live app
+    smooths it by hand_target_tau_s). Table I's hand stalls (< 5 mm after 10)."""
+    def strikes_home(changes: dict, most: int = 14) -> tuple[int, float]:
+        p = core.SimParams().replace(**changes)
+        sim = core.Simulation(p, "nail")
+        sim.set_operator("hand")
+        n = int(round(0.05 / p.T_s))
+        for k in range(1, most + 1):
+            for j in range(16):
+                sim.set_operator_target(0.04 * (1 - math.cos(2 * math.pi * j / 16)))
+                sim.step(n)
+            if sim.nail_depth >= p.environment.nail_length_m - 1e-9:
+                return k, sim.nail_depth
+        return most + 1, sim.nail_depth
+
+    k, depth = strikes_home(experiments.HAND_FOR_HAMMERING)
+    assert k <= 10, (k, depth)
+    k0, depth0 = strikes_home({}, most=10)
+    assert k0 > 10 and depth0 < 5e-3, (k0, depth0)

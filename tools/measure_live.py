@@ -3,7 +3,8 @@
     .venv/bin/python tools/measure_live.py [--seconds 60]
 
 Starts `yanksim serve` on free ports, opens the page in Debian's headless Chromium,
-auto-hammers the nail, and reports: the runner's drift, late chunks and real-time
+auto-hammers the nail (``--compare``: with the P/PD twin, whose traces join the charts
+and the impact view), and reports: the runner's drift, late chunks and real-time
 factor, the server process's CPU (from /proc), the bytes per second sent to the
 browser on viser's websocket (the kernel's socket counters, via ss), and the delay
 from an operator change to slave motion (API call -> applied -> slave moved 50 um).
@@ -71,6 +72,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--compare", action="store_true", help="run the compare twin too (its traces charted)")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
@@ -82,6 +84,8 @@ def main() -> int:
             pg = b.new_page(viewport={"width": 1400, "height": 900})
             pg.goto(srv.url + "/")
             time.sleep(8.0)  # client up, first scene burst done
+            if a.compare:
+                c.put("/api/compare", json={"on": True})
             c.put("/api/operator", json={"kind": "hammer"})
             b0, cpu0 = bytes_sent(srv.viser_port), cpu_seconds(srv.proc.pid)
             s0 = c.get("/api/state").json()
@@ -95,6 +99,8 @@ def main() -> int:
         wall = w1 - w0
         out = {
             "seconds": round(wall, 1),
+            "compare": a.compare,
+            "load_average_1min": os.getloadavg()[0],
             "sim_over_wall": (s1["t"] - s0["t"]) / wall,
             "rt_factor_reported": s1["rt_factor"],
             "drift_ms": 1e3 * s1["drift_s"],
