@@ -32,6 +32,7 @@ from .charts import MAIN, TWIN
 BEFORE_S, AFTER_S = 0.02, 0.15
 SCORE_S = 0.5
 STRIKE_GAP_S = 0.05
+TWIN_SEARCH_S = 0.3  # P and PD strike at different times; strikes of a swing are >= 0.5 s apart
 BAND = 0.05
 CHANNELS = ("t", "f_env", "nail_depth")
 
@@ -95,7 +96,7 @@ class ImpactView:
     def __init__(self, gui, container, runner, order: float = 90):
         self.gui, self.runner = gui, runner
         self.strikes = 0
-        self._last_t = -1.0
+        self._last_t, self._last_f = -1.0, 0.0
         self._touch_t: float | None = None  # when contact was last seen
         self._pending: list[float] = []  # onsets whose view or score is due
         self._shown: float | None = None  # onset shown in the chart
@@ -122,27 +123,34 @@ class ImpactView:
         self.scores = {}
         self._pending = []
         self._touch_t = None
-        self._last_t = -1.0
+        self._last_t, self._last_f = -1.0, 0.0
 
-    def frame(self) -> None:
-        """Look for new strikes in the newest samples; show and score the due ones."""
+    def frame(self, t: np.ndarray | None = None, f_env: np.ndarray | None = None) -> None:
+        """Look for new strikes in the newest samples (``t``, ``f_env``: those since the
+        last frame, as the viewer already copied them; None: copy them here); show and
+        score the due ones."""
         r = self.runner
         v = r.view
         if v.t < self._last_t:  # the run restarted
             self.clear()
-        new = r.samples(min(max(v.t - self._last_t, 0.0), 1.0) + 0.05, channels=("t", "f_env"))
-        if new.shape[1]:
-            keep = new[0] >= self._last_t  # from the last sample seen: an onset at the seam counts
-            t, f = new[0, keep], new[1, keep]
-            if len(t):
-                onsets = strike_onsets(t, f, before=self._touch_t)
-                touching = np.nonzero(f > 1e-9)[0]
-                if len(touching):
-                    self._touch_t = float(t[touching[-1]])
-                self._last_t = float(t[-1])
-                for t0 in onsets:
-                    self._pending.append(float(t0))
-                    self.strikes += 1
+        if t is None or f_env is None:
+            new = r.samples(min(max(v.t - self._last_t, 0.0), 1.0) + 0.05, channels=("t", "f_env"))
+            keep = new[0] > self._last_t
+            t, f_env = new[0, keep], new[1, keep]
+        else:
+            keep = t > self._last_t
+            t, f_env = t[keep], f_env[keep]
+        if len(t):
+            # the last sample seen goes first, so an onset at the seam counts
+            tt, ff = np.r_[self._last_t, t], np.r_[self._last_f, f_env]
+            onsets = strike_onsets(tt, ff, before=self._touch_t)
+            touching = np.nonzero(f_env > 1e-9)[0]
+            if len(touching):
+                self._touch_t = float(t[touching[-1]])
+            self._last_t, self._last_f = float(t[-1]), float(f_env[-1])
+            for t0 in onsets:
+                self._pending.append(float(t0))
+                self.strikes += 1
         now = self._last_t
         for t0 in list(self._pending):
             later = [p for p in self._pending if p > t0]
@@ -154,7 +162,8 @@ class ImpactView:
                 self._pending.remove(t0)
 
     def _window(self, twin: bool, t0: float, span: float) -> np.ndarray:
-        back = max(0.0, self._last_t - t0) + BEFORE_S + 0.05
+        # the twin's own onset may come up to TWIN_SEARCH_S before the main run's
+        back = max(0.0, self._last_t - t0) + BEFORE_S + 0.05 + (TWIN_SEARCH_S if twin else 0.0)
         return self.runner.samples(max(back, span), twin=twin, channels=CHANNELS)
 
     def _show(self, t0: float, compare: bool) -> None:
@@ -214,8 +223,9 @@ class ImpactView:
         self.board.content = "\n".join(rows)
 
 
-def _own_onset(t: np.ndarray, f: np.ndarray, t0: float, search_s: float = 0.1) -> float | None:
-    """The twin's onset nearest ``t0`` (within +-search_s), or None."""
+def _own_onset(t: np.ndarray, f: np.ndarray, t0: float, search_s: float | None = None) -> float | None:
+    """The twin's onset nearest ``t0`` (within +-search_s, default TWIN_SEARCH_S), or None."""
+    search_s = TWIN_SEARCH_S if search_s is None else search_s
     on = strike_onsets(t, f)
     on = on[np.abs(on - t0) <= search_s] if len(on) else on
     if len(on):

@@ -252,10 +252,11 @@ class Panel:
         """The live charts' handles by key."""
         return self.live.handles
 
-    def update_charts(self) -> None:
-        """Redraw the charts (every other frame: half the bytes) and the impact view."""
+    def update_charts(self, t: np.ndarray | None = None, f_env: np.ndarray | None = None) -> None:
+        """Redraw the charts (every other frame: half the bytes) and the impact view
+        (``t``, ``f_env``: the samples since the last frame, if the caller has them)."""
         self._frame += 1
-        self.impact.frame()
+        self.impact.frame(t, f_env)
         if self._frame % 2 == 0:
             self.live.update()
 
@@ -364,7 +365,8 @@ class Panel:
         """Pull changes made elsewhere (API, other tabs) into the controls, and the status."""
         v = self.runner.view
         if not force and v.version == self._seen_version:
-            self._update_status()
+            if self._frame % 5 == 0:  # the status at 5 Hz: a markdown update is a message
+                self._update_status()
             return
         self._seen_version = v.version
         p = v.params

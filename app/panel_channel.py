@@ -122,8 +122,8 @@ def add_channel_folder(panel) -> ChannelFolder:
         sync(force)
         folder.sync(force)
 
-    def charts_both() -> None:
-        charts()
+    def charts_both(*args) -> None:
+        charts(*args)
         folder.update()
 
     panel.sync, panel.update_charts = sync_both, charts_both

@@ -274,7 +274,7 @@ class Viewer:
         self.scene.update(s, time.monotonic(), impact, twin, params, operator=v.operator,
                           robot_x=v.robot_x, twin_mode="P" if v.force_control == "PD" else "PD")
         self.panel.sync()
-        self.panel.update_charts()
+        self.panel.update_charts(new[I_T], new[I_FENV])
         if fault and fault != self._fault_seen:
             for c in self.server.get_clients().values():
                 c.add_notification("Divergence guard", fault, color="yellow", auto_close_seconds=8.0)

@@ -72,11 +72,12 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--root", default=None, help="run the server from another checkout (A/B)")
     ap.add_argument("--compare", action="store_true", help="run the compare twin too (its traces charted)")
     a = ap.parse_args()
     from playwright.sync_api import sync_playwright
 
-    srv = start_server("--scenario", "nail")
+    srv = start_server("--scenario", "nail", root=a.root)
     c = srv.client
     try:
         with sync_playwright() as pw:
