@@ -27,6 +27,7 @@ import viser
 
 import core
 
+from .callbacks import user_action
 from .charts import LiveCharts
 from .experiments import PRESETS, apply_preset, load_results, verdict_text
 from .impact import ImpactView
@@ -274,18 +275,7 @@ class Panel:
         r = self.runner
 
         def user(fn):
-            async def cb(event):
-                if event.client is None:  # our own programmatic update
-                    return
-                try:
-                    fn(event)
-                except ValueError as e:
-                    self._refuse(event.client, e)
-                except Exception as e:  # never let a GUI callback break the app
-                    log.exception("GUI callback failed")
-                    self.runner.errors.add()
-                    self._refuse(event.client, e)
-            return cb
+            return user_action(fn, self._refuse, self.runner.errors)
 
         self.pd.on_update(user(lambda e: r.set_force_control("PD" if self.pd.value else "P")))
         self.robot.on_click(user(lambda e: r.set_operator("robot")))

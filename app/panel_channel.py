@@ -20,6 +20,8 @@ import viser.uplot as uplot
 import core
 from core.envelope import minmax_envelope
 
+from .callbacks import user_action
+
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
 COLUMNS = 200
@@ -76,20 +78,12 @@ class ChannelFolder:
     def _wire(self) -> None:
         r = self.runner
 
+        def refuse(client, err):
+            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
+            self.sync(force=True)
+
         def user(fn):
-            async def cb(event):
-                if event.client is None:  # our own programmatic update
-                    return
-                try:
-                    fn(event)
-                except ValueError as e:
-                    event.client.add_notification("Refused", str(e), color="red", auto_close_seconds=6.0)
-                    self.sync(force=True)
-                except Exception as e:  # never let a GUI callback break the app
-                    log.exception("channel control failed")
-                    event.client.add_notification("Refused", str(e), color="red", auto_close_seconds=6.0)
-                    self.sync(force=True)
-            return cb
+            return user_action(fn, refuse, r.errors)
 
         self.arch.on_update(user(lambda e: r.set_params(architecture=self.arch.value)))
         self.passivity.on_update(user(lambda e: r.set_params(passivity=self.passivity.value)))

@@ -13,10 +13,7 @@ alone with ``python -m app.report_delay --out DIR [--quick]`` (writes ``delay.md
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import sys
 import time
 from pathlib import Path
 
@@ -264,18 +261,9 @@ def markdown(R: dict) -> str:
 
 def main(argv=None) -> int:
     """`python -m app.report_delay --out DIR`: the delay section on its own."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/results")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args(argv)
-    out = Path(a.out)
-    from .reproduce import jsonable  # (reproduce imports this module: not at the top)
+    from .reproduce import run_section_alone  # (reproduce imports this module: not at the top)
 
-    res, md = section({"quick": a.quick}, out)
-    (out / "delay.json").write_text(json.dumps(jsonable(res), indent=1, allow_nan=False))
-    (out / "delay.md").write_text(md)
-    print(f"wrote {out}/delay.md, delay.json, {res['png']} in {res['runtime_s']:.0f} s", file=sys.stderr)
-    return 0
+    return run_section_alone(section, "delay", argv, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

@@ -11,7 +11,6 @@ Run alone with ``python -m app.report_transparency --out DIR [--quick]``.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -298,15 +297,9 @@ def markdown(R: dict) -> str:
 
 def main(argv=None) -> int:
     """`python -m app.report_transparency --out DIR`: the transparency section on its own."""
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="docs/results")
-    ap.add_argument("--quick", action="store_true")
-    a = ap.parse_args(argv)
-    res, md = section({"quick": a.quick}, a.out)
-    Path(a.out, "transparency.json").write_text(json.dumps(res, indent=1))
-    Path(a.out, "transparency.md").write_text(md)
-    print(f"wrote {a.out}/transparency.md in {res['runtime_s']:.1f} s", file=sys.stderr)
-    return 0
+    from .reproduce import run_section_alone  # (reproduce imports this module: not at the top)
+
+    return run_section_alone(section, "transparency", argv, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

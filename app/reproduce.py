@@ -290,6 +290,23 @@ def jsonable(x):
     return x
 
 
+def run_section_alone(section, stem: str, argv=None, description: str = "") -> int:
+    """``python -m app.report_X --out DIR [--quick]``: one section of the reproduction on
+    its own; writes ``DIR/<stem>.json`` and ``DIR/<stem>.md`` (and the section's figures)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=description)
+    ap.add_argument("--out", default="docs/results")
+    ap.add_argument("--quick", action="store_true")
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    res, md = section({"quick": a.quick}, out)
+    (out / f"{stem}.json").write_text(json.dumps(jsonable(res), indent=1, allow_nan=False))
+    (out / f"{stem}.md").write_text(md)
+    print(f"wrote {out}/{stem}.md and {stem}.json", file=sys.stderr)
+    return 0
+
+
 def compute(outdir: Path, prog: Progress | None = None) -> dict:
     """Every section's numbers and figures (figures written into outdir)."""
     prog = prog or Progress(STEPS)

@@ -31,6 +31,15 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def print_figures(out: dict, as_json: bool) -> None:
+    """Print a measurement's figures, as JSON or one ``name: value`` line each."""
+    if as_json:
+        print(json.dumps(out, indent=2))
+    else:
+        for k, v in out.items():
+            print(f"{k}: {v}")
+
+
 def bytes_sent(port: int) -> int:
     """Bytes the server has sent on its established sockets from ``port`` (ss's bytes_sent)."""
     out = subprocess.run(["ss", "-tinH", "state", "established", f"( sport = :{port} )"],

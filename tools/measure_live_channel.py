@@ -14,7 +14,6 @@ drift, late chunks and server CPU.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -22,7 +21,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
-from tools.measure_live import cpu_seconds  # noqa: E402
+from tools.measure_live import cpu_seconds, print_figures  # noqa: E402
 
 
 def phase(srv, seconds: float) -> dict:
@@ -65,11 +64,7 @@ def main() -> int:
     finally:
         srv.stop()
     out["load_average_after"] = os.getloadavg()
-    if a.json:
-        print(json.dumps(out, indent=2))
-    else:
-        for k, v in out.items():
-            print(f"{k}: {v}")
+    print_figures(out, a.json)
     return 0
 
 
