@@ -313,8 +313,8 @@ def add_transparency_tab(panel) -> TransparencyTab:
     tab = TransparencyTab(panel)
     charts = panel.update_charts
 
-    def charts_and_transparency() -> None:
-        charts()
+    def charts_and_transparency(*args, **kwargs) -> None:
+        charts(*args, **kwargs)
         try:
             tab.update()
         except Exception:  # a chart must never stop the frame

@@ -28,7 +28,9 @@ def _requests_of(browser, url: str, wait_for: str) -> list[str]:
 def test_pages_load_nothing_from_outside_this_server(server, browser, page, text):
     urls = _requests_of(browser, server.url + page, text)
     assert urls and urls[0].startswith(server.url)
-    own = (server.url, f"http://127.0.0.1:{server.viser_port}", f"ws://127.0.0.1:{server.viser_port}",
+    # the scene is loaded under the other loopback name (its own renderer process)
+    own = (server.url, *(f"{scheme}://{host}:{server.viser_port}" for scheme in ("http", "ws")
+                         for host in ("127.0.0.1", "localhost")),
            "data:", "blob:")
     outside = [u for u in urls if not u.startswith(own)]
     assert not outside, outside

@@ -139,10 +139,10 @@ def test_results_md_is_generated_from_the_committed_results(committed):
 
 
 def test_the_gui_hint_is_generated_from_the_committed_results(committed):
-    from app.panel import SLIDERS
+    from app.panel import WALL
 
-    spec = next(s for s in SLIDERS if s.name == "wall_stiffness_Npm")
-    assert spec.hint == report.wall_hint(committed)
+    spec = next(s for s in WALL if s.name == "wall_stiffness_Npm")
+    assert spec.hint == report.wall_hint(committed) and "PD settles" in spec.hint
 
 
 def test_the_readme_block_is_rewritten_between_its_markers(tmp_path, committed):
