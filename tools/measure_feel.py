@@ -32,7 +32,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
-from tools.measure_live import cpu_seconds, print_figures  # noqa: E402
+from tools.measure_live import cpu_seconds, finish  # noqa: E402
 
 PAD = """
 (() => {
@@ -169,9 +169,7 @@ def main() -> int:
             b.close()
     finally:
         srv.stop()
-    out["load_average_after"] = os.getloadavg()
-    print_figures(out, a.json)
-    return 0
+    return finish(out, a.json)
 
 
 if __name__ == "__main__":

@@ -31,13 +31,16 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def print_figures(out: dict, as_json: bool) -> None:
-    """Print a measurement's figures, as JSON or one ``name: value`` line each."""
+def finish(out: dict, as_json: bool) -> int:
+    """Note the load average after a measurement and print its figures, as JSON or one
+    ``name: value`` line each; returns 0 (the exit status)."""
+    out["load_average_after"] = os.getloadavg()
     if as_json:
         print(json.dumps(out, indent=2))
     else:
         for k, v in out.items():
             print(f"{k}: {v}")
+    return 0
 
 
 def bytes_sent(port: int) -> int:

@@ -21,7 +21,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
-from tools.measure_live import cpu_seconds, print_figures  # noqa: E402
+from tools.measure_live import cpu_seconds, finish  # noqa: E402
 
 
 def phase(srv, seconds: float) -> dict:
@@ -60,12 +60,9 @@ def main() -> int:
                                    ("no delay", {"delay_s": 0.0, "passivity": "off"})):
                     srv.client.patch("/api/params", json=body).raise_for_status()
                     out[f"{name}, round {k + 1}"] = phase(srv, a.seconds)
-            b.close()
-    finally:
+    finally:  # (leaving sync_playwright closes the browser)
         srv.stop()
-    out["load_average_after"] = os.getloadavg()
-    print_figures(out, a.json)
-    return 0
+    return finish(out, a.json)
 
 
 if __name__ == "__main__":
