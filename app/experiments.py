@@ -82,15 +82,12 @@ def _nail(r: dict) -> str:
             f"transparency at impact improves, the nail goes in more slowly.")
 
 
-# A hand that can hammer with the mouse (Table I's hand, 200 N/m limited to 20 N, stalls
-# near 2.5 mm): arm endpoint stiffness is a few hundred to a few thousand N/m, and a person
-# briefly pushes 100 N without effort; a light 10 N s/m damping lets the hammer rebound.
-HAND_FOR_HAMMERING = {"hand_stiffness_Npm": 1000.0, "hand_damping_Nspm": 10.0, "hand_force_limit_N": 100.0}
-
-
 def _by_hand(r: dict) -> str:
-    e = preset_params_of(HAND_FOR_HAMMERING).environment
-    return (f"The nail needs R0 = {e.nail_r0_N:g} N of contact force to start and R0 + R1 L = "
+    p = core.SimParams()
+    e, o = p.environment, p.operator
+    return (f"The hand is a firm arm ({o.hand_stiffness_Npm:g} N/m, {o.hand_damping_Nspm:g} N s/m, up "
+            f"to {o.hand_force_limit_N:g} N: the Operator folder's defaults). The nail needs R0 = "
+            f"{e.nail_r0_N:g} N of contact force to start and R0 + R1 L = "
             f"{e.nail_r0_N + e.nail_r1_Npm * e.nail_length_m:g} N at its full {1e3 * e.nail_length_m:g} mm; "
             "with the scripted hammer (experiment 2): " + _nail(r).split(": ", 1)[1])
 
@@ -113,10 +110,9 @@ PRESETS: tuple[Preset, ...] = (
            {"wall_stiffness_Npm": 31622.776601683792, "beta": 0.0005 * 10, "gamma": 2e-6 * 100}),
     Preset("Hammer the nail yourself (mouse)", "nail", "hand", "PD", True, 1.0,
            "Drag the orange handle back and forth along the rail, about 80 mm, one swing every second "
-           "or faster. The hand here is a firm arm (1000 N/m, 10 N s/m, up to 100 N): each strike "
-           "must reach the force the panel's Operator folder names (R0 + R1 depth). The scoreboard "
-           "shows the depth each strike gains in PD and in the P twin.",
-           _by_hand, dict(HAND_FOR_HAMMERING)),
+           "or faster: each strike must reach the force the panel's Operator folder names "
+           "(R0 + R1 depth). The scoreboard shows the depth each strike gains in PD and in the P twin.",
+           _by_hand),
     Preset("Hammering the nail: P against PD", "nail", "hammer", "PD", True, 0.25,
            "The scripted hammering hand (experiment 2) strikes the nail 6 times. The impact view "
            "freezes each strike; the scoreboard counts the depth each strike gained, per mode.", _nail),

@@ -442,6 +442,11 @@ def section_roots(R) -> list[str]:
          f"| e_p, PD (eq. 27) | {ro['designed_position'][0]:.2f}, {ro['designed_position'][1]:.2f} | "
          f"{ro['position_fit_PD'][0]:.2f}, {ro['position_fit_PD'][1]:.2f} | "
          f"{ro['position_fit_PD_rel_rms']:.2g} | (same) |"]
+    from core.operators import SOFT_HAND as hand
+    ep_note = (f"The e_p fits start 10 mm apart in free motion, held by a soft hand "
+               f"({hand['hand_stiffness_Npm']:g} N/m, {hand['hand_damping_Nspm']:g} N s/m): eq. (27) has "
+               "no force in it only while the observers follow the operator's force exactly, and a "
+               "stiff hand's force leaks in through their lag.")
     for name, lab in (("P", "e_f, P (w2 = 0)"),
                       ("PD_fast", f"e_f, PD, fast filter ({_abg(ro['fast_filter'])})"),
                       ("PD_tableI", "e_f, PD, Table I filter")):
@@ -453,7 +458,8 @@ def section_roots(R) -> list[str]:
     rr = f"{min(ef):.2f}-{max(ef):.2f}"
     fp = [complex(*v) for v in R["fig2"]["abg_poles_s"]]
     slow = max(fp, key=lambda v: v.imag)
-    L += ["", "Reduced model of the PD force loop with the yank filter in it: s^2 + w2 s G(s) + y2 = 0, "
+    L += ["", ep_note, "",
+          "Reduced model of the PD force loop with the yank filter in it: s^2 + w2 s G(s) + y2 = 0, "
           "G = the Table I filter's exact rate gain qd/(s q) at z = exp(sT) (observers ideal; "
           f"secant iterations converged: {ro['force_PD_tableI']['reduced_model_converged']}). It is 5th "
           f"order: "

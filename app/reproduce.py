@@ -54,7 +54,7 @@ PAPER = {
     },
 }
 # the spring-spring set-up of eq. (28): hand 200 N/m = k_em, spring 100 N/m = k_es
-SPRING_KW = dict(hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
+SPRING_KW = dict(core.operators.SOFT_HAND, hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
 SPRINGS = core.Scenario("springs", "spring", "hand", x_m0=0.04, x_s0=0.04)
 FAST_FILTER = {"alpha": 0.5, "beta": 0.01, "gamma": 1e-4}  # fast enough for eq. (28)'s 8 rad/s
 CONFIG = {
@@ -228,7 +228,8 @@ def roots(cfg, outdir: Path, prog: Progress) -> dict:
     res = {"designed_position": [float(r) for r in error_roots(c.y1, c.w1)]}
     traces = {}
     for m in ("P", "PD"):
-        r = core.simulate("free", m, duration=0.3, x_m0=0.01, x_s0=0.0)
+        # the soft hand: the observers' lag lets a stiff hand's force leak into e_p
+        r = core.simulate("free", m, duration=0.3, x_m0=0.01, x_s0=0.0, **core.operators.SOFT_HAND)
         fit = L.fit_real_modes(r.t, r.x_m - r.x_s)
         res[f"position_fit_{m}"] = list(fit.rates)
         res[f"position_fit_{m}_rel_rms"] = fit.rel_rms

@@ -431,9 +431,11 @@ def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None) -> list[dict
 
 
 def _default_params():
+    """Table I with the soft hand the hand-pressed spring rows were built on."""
+    from .operators import SOFT_HAND
     from .params import SimParams
 
-    return SimParams()
+    return SimParams().replace(**SOFT_HAND)
 
 
 def lag_table(delays=(0.0, 0.005, 0.02, 0.05, 0.1), architectures=None, duration: float = 1.5) -> list[dict]:
@@ -445,7 +447,7 @@ def lag_table(delays=(0.0, 0.005, 0.02, 0.05, 0.1), architectures=None, duration
     for arch in architectures or ("acceleration", "position-position", "force-position", "four-channel"):
         base = None
         for d in delays:
-            r = simulate("drag", duration=duration, architecture=arch, delay_s=d)
+            r = simulate("drag", duration=duration, params=_default_params(), architecture=arch, delay_s=d)
             lag = velocity_lag(r.t, r.v_m, r.v_s, max_lag_s=d + 0.05)
             base = lag if base is None else base
             out.append({"architecture": arch, "delay_s": d, "lag_s": lag, "excess_s": lag - base,
@@ -487,13 +489,12 @@ def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring"
     """position-position with wave variables over constant delays: the wave channel's
     lowest energy (it must never be negative), the final position drift x_m - x_s and
     force error, and whether the run stayed bounded."""
-    from .params import SimParams
 
     out = []
     for sc in scenarios:
         for d in delays:
-            sim = Simulation(SimParams().replace(architecture="position-position", passivity="wave",
-                                                 delay_s=d), sc)
+            sim = Simulation(_default_params().replace(architecture="position-position",
+                                                       passivity="wave", delay_s=d), sc)
             e_min, parts = math.inf, []
             for _ in range(int(round(duration / (chunk * sim.params.T_s)))):
                 parts.append(sim.step(chunk))
@@ -517,7 +518,8 @@ def tdpa_table(delay_s: float = 0.1, architectures=None, contacts=CONTACTS,
     out = []
     for arch in architectures or ("acceleration", "position-position", "force-position", "four-channel"):
         for sc in contacts:
-            r = simulate(sc, duration=duration, architecture=arch, delay_s=delay_s, passivity="tdpa")
+            r = simulate(sc, duration=duration, params=_default_params(), architecture=arch,
+                         delay_s=delay_s, passivity="tdpa")
             n = int(round(1.0 / (r.t[1] - r.t[0])))
             out.append({"architecture": arch, "scenario": sc, "delay_s": delay_s,
                         "min_channel_energy_J": float(np.min(r.channel_energy)),

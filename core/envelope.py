@@ -10,6 +10,7 @@ goes up and down as the signal did.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
 def minmax_envelope(x, ys, columns: int) -> tuple[np.ndarray, np.ndarray]:
@@ -41,19 +42,33 @@ def minmax_envelope(x, ys, columns: int) -> tuple[np.ndarray, np.ndarray]:
     if n <= 2 * columns:
         return x, ys
     k = n // columns
-    start = n - k * columns
-    blocks = ys[:, start:].reshape(ys.shape[0], columns, k)
-    nan = np.isnan(blocks)
-    lo = np.where(nan, np.inf, blocks).argmin(axis=2)
-    hi = np.where(nan, -np.inf, blocks).argmax(axis=2)
-    first, second = np.minimum(lo, hi), np.maximum(lo, hi)
-    cols = np.arange(columns)
-    out_y = np.empty((ys.shape[0], 2 * columns))
-    for i in range(ys.shape[0]):
-        out_y[i, 0::2] = blocks[i, cols, first[i]]
-        out_y[i, 1::2] = blocks[i, cols, second[i]]
-    tx = x[start:].reshape(columns, k)
     out_x = np.empty(2 * columns)
-    out_x[0::2] = tx[:, 0]
-    out_x[1::2] = tx[:, -1]
+    out_y = np.empty((ys.shape[0], 2 * columns))
+    _envelope(x, ys, n - k * columns, k, out_x, out_y)
     return out_x, out_y
+
+
+@njit(cache=True, nogil=True)
+def _envelope(x, ys, start, k, out_x, out_y):
+    """One pass over the samples from ``start``: columns of ``k`` (the live charts run
+    this on 40,000 samples x 4 series, 12.5 times a second)."""
+    columns = out_x.shape[0] // 2
+    for c in range(columns):
+        a = start + c * k
+        out_x[2 * c] = x[a]
+        out_x[2 * c + 1] = x[a + k - 1]
+        for i in range(ys.shape[0]):
+            lo = hi = -1
+            for j in range(a, a + k):
+                v = ys[i, j]
+                if v != v:  # NaN: ignored
+                    continue
+                if lo < 0 or v < ys[i, lo]:
+                    lo = j
+                if hi < 0 or v > ys[i, hi]:
+                    hi = j
+            if lo < 0:
+                out_y[i, 2 * c] = out_y[i, 2 * c + 1] = np.nan
+            else:
+                out_y[i, 2 * c] = ys[i, min(lo, hi)]
+                out_y[i, 2 * c + 1] = ys[i, max(lo, hi)]

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import metrics as M
+from .operators import SOFT_HAND
 from .params import SimParams
 from .scenarios import get_scenario
 from .sweep import sweep
@@ -109,7 +110,7 @@ def operator_models() -> dict[str, OperatorModel]:
         "position-controlled robot", "robot",
         {"robot_force_gain": 0.0, "robot_position_gain_ps2": kp, "robot_velocity_gain_ps": kd},
         ((0.0, _held_target(kl)),)))
-    for K, D in ((o.hand_stiffness_Npm, o.hand_damping_Nspm), (1000.0, 20.0)):
+    for K, D in ((SOFT_HAND["hand_stiffness_Npm"], SOFT_HAND["hand_damping_Nspm"]), (1000.0, 20.0)):
         models.append(OperatorModel(
             f"arm_{K:g}", f"human arm, {K:g} N/m, {D:g} N s/m", "human-arm impedance", "hand",
             {"hand_stiffness_Npm": K, "hand_damping_Nspm": D}, ((0.0, _held_target(K)),)))

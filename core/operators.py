@@ -30,6 +30,11 @@ from numba import njit
 OPERATORS = ("none", "constant", "hand", "hammer", "robot")
 NONE, CONSTANT, HAND, HAMMER, ROBOT = range(len(OPERATORS))
 
+# The soft hand the analyses of a hand pressing a spring were built on (eq. 12's check,
+# the delay table's hand-pressed spring, experiment 1's 200 N/m arm): the default hand
+# until 0.2, which is too soft to hammer (core.params.OperatorParams).
+SOFT_HAND = {"hand_stiffness_Npm": 200.0, "hand_damping_Nspm": 20.0, "hand_force_limit_N": 20.0}
+
 
 @njit(cache=True, inline="always")
 def hand_force(x_t, x, v, k, d, f_max):
@@ -60,8 +65,8 @@ def operator_force(kind, x_t, x_m, v_m, x_r, v_r, po):
         return hand_force(x_t, x_m, v_m, po.hand_stiffness_Npm, po.hand_damping_Nspm,
                           po.hand_force_limit_N)
     if kind == HAMMER:
-        return hand_force(x_t, x_m, v_m, po.hammer_stiffness_Npm, po.hand_damping_Nspm,
-                          po.hand_force_limit_N)
+        return hand_force(x_t, x_m, v_m, po.hammer_stiffness_Npm, po.hammer_damping_Nspm,
+                          po.hammer_force_limit_N)
     if kind == CONSTANT:
         return po.constant_force_N
     if kind == ROBOT:

@@ -223,8 +223,14 @@ class OperatorParams(_Rules):
     hand_*: a hand impedance pulling the master toward a target:
     f = clip(K (x_target - x_m) - D v_m, +-hand_force_limit_N), where x_target is the
     commanded target smoothed by a first-order lag of hand_target_tau_s (a mouse sends
-    it at ~20 Hz). 200 N/m is the design master-side stiffness k_em.
-    hammer_*: experiment 2's scripted hammering hand: the hand target swings between
+    it at ~20 Hz). The default is a firm arm that can hammer: an arm's endpoint
+    stiffness is a few hundred to a few thousand N/m and a person briefly pushes 100 N
+    without effort; 10 N s/m lets the hammer rebound. (A 200 N/m hand limited to 20 N
+    cannot drive experiment 2's nail: it stalls near 2.5 mm, where the wood resists
+    R0 + R1 depth = 25 N.) The analyses of a soft hand pressing a spring name their own
+    hand (core.operators.SOFT_HAND).
+    hammer_*: experiment 2's scripted hammering hand: K = hammer_stiffness_Npm,
+    D = hammer_damping_Nspm, limited to hammer_force_limit_N; its target swings between
     hammer_back_m and hammer_strike_m with period hammer_period_s (raised cosine) for
     hammer_duration_s, then holds at hammer_push_m (keeps pushing the nail).
     robot_*: experiment 1's operator robot (section 5.1), an LM2070-class motor
@@ -238,11 +244,13 @@ class OperatorParams(_Rules):
     """
 
     constant_force_N: float = 5.8
-    hand_stiffness_Npm: float = 200.0
-    hand_damping_Nspm: float = 20.0
-    hand_force_limit_N: float = 20.0
+    hand_stiffness_Npm: float = 1000.0
+    hand_damping_Nspm: float = 10.0
+    hand_force_limit_N: float = 100.0
     hand_target_tau_s: float = 0.03
     hammer_stiffness_Npm: float = 600.0
+    hammer_damping_Nspm: float = 20.0
+    hammer_force_limit_N: float = 20.0
     hammer_period_s: float = 0.8
     hammer_back_m: float = 0.0
     hammer_strike_m: float = 0.08
@@ -257,8 +265,9 @@ class OperatorParams(_Rules):
     RULES: ClassVar = {
         "finite": ("constant_force_N", "hammer_back_m", "hammer_strike_m", "hammer_push_m"),
         "positive": ("hand_stiffness_Npm", "hand_force_limit_N", "hand_target_tau_s",
-                     "hammer_stiffness_Npm", "hammer_period_s", "robot_link_stiffness_Npm"),
-        "nonneg": ("hand_damping_Nspm", "hammer_duration_s", "robot_link_damping_Nspm",
+                     "hammer_stiffness_Npm", "hammer_force_limit_N", "hammer_period_s",
+                     "robot_link_stiffness_Npm"),
+        "nonneg": ("hand_damping_Nspm", "hammer_damping_Nspm", "hammer_duration_s", "robot_link_damping_Nspm",
                    "robot_force_gain", "robot_position_gain_ps2", "robot_velocity_gain_ps"),
     }
 
@@ -438,7 +447,7 @@ class SimParams:
                 ("master.stop_stiffness_Npm", self.master.stop_stiffness_Npm,
                  self.master.stop_damping_Nspm, m),
                 ("hand_stiffness_Npm", o.hand_stiffness_Npm, o.hand_damping_Nspm, m),
-                ("hammer_stiffness_Npm", o.hammer_stiffness_Npm, o.hand_damping_Nspm, m),
+                ("hammer_stiffness_Npm", o.hammer_stiffness_Npm, o.hammer_damping_Nspm, m),
                 ("robot_link_stiffness_Npm", o.robot_link_stiffness_Npm, o.robot_link_damping_Nspm,
                  m_link),
                 ("robot.stop_stiffness_Npm", self.robot.stop_stiffness_Npm,

@@ -222,6 +222,50 @@ def test_an_experiment_sets_everything_in_one_click_and_shows_its_verdict(server
     assert wait_for(applied), (params(server), state(server))
 
 
+
+def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_at_most_ten_swings(server, page):
+    """The 'Hammer the nail yourself' experiment set up by its button, then the handle
+    swung by the real mouse: four pointer positions a swing along a raised cosine to 70 mm
+    and back, as fast as the page takes them. Held there, the default hand would press
+    the nail with only R0 = 20 N, so every millimetre comes from a strike."""
+    from tests.test_browser import PROJECT_JS
+
+    pg, frame = page
+    c = server.client
+    preset = next(p for p in experiments.PRESETS if p.title.startswith("Hammer the nail yourself"))
+    box = frame.get_by_label("Experiment", exact=True)
+    box.scroll_into_view_if_needed()
+    box.click()
+    frame.get_by_role("option", name=preset.title).click()
+    frame.get_by_role("button", name="Set it up").click()
+    hand = core.SimParams().operator
+    assert wait_for(lambda: state(server)["scenario"] == "nail" and state(server)["operator"] == "hand"
+                    and params(server)["operator.hand_force_limit_N"] == hand.hand_force_limit_N)
+    e = core.SimParams().environment
+    strike_mm = 1e3 * e.nail_m + 1e3 * e.nail_r0_N / hand.hand_stiffness_Npm  # 70 mm
+    time.sleep(1.0)  # the reset settles
+    fb = pg.locator("iframe").bounding_box()
+    hx, hy = frame.evaluate(PROJECT_JS, ["/master/handle", 0.0])
+    tx, ty = frame.evaluate(PROJECT_JS, ["/master/handle", 0.1])  # 10 mm along the rail
+    per_mm = ((tx - hx) / 10.0, (ty - hy) / 10.0)
+    sx, sy = fb["x"] + hx, fb["y"] + hy
+    swings, depth = 0, 0.0
+    pg.mouse.move(sx, sy)
+    pg.mouse.down()
+    while swings < 12 and depth < e.nail_length_m - 1e-9:
+        for j in (1, 2, 3, 4):
+            x = strike_mm * 0.5 * (1.0 - np.cos(np.pi * j / 2))
+            pg.mouse.move(sx + per_mm[0] * x, sy + per_mm[1] * x)
+            time.sleep(0.05)
+        swings += 1
+        wait_for(lambda: state(server)["nail_depth"] >= e.nail_length_m - 1e-9, 0.3)
+        depth = state(server)["nail_depth"]
+    pg.mouse.up()
+    log = c.get("/api/input-log", params={"seconds": 30}).json()
+    targets = [i["value"] for i in log["inputs"] if i["kind"] == "target"]
+    assert max(targets) > 0.9 * strike_mm / 1e3  # the mouse swung the hand that far
+    assert depth >= e.nail_length_m - 1e-9 and swings <= 10, (swings, depth)
+
 # -- scene ----------------------------------------------------------------------------
 NODE = "([n]) => { const o = window.__viserMutable.nodeRefFromName[n]; return o ? o.visible : null; }"
 

@@ -177,7 +177,8 @@ def test_the_spring_is_drawn_compressing():
 def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swings():
     """The 'Hammer the nail yourself' hand, swung as a mouse sends it: the target
     updated at 20 Hz along a raised cosine 0 -> 80 mm -> 0 every 0.8 s (the live app
-    smooths it by hand_target_tau_s). Table I's hand stalls (< 5 mm after 10)."""
+    smooths it by hand_target_tau_s). The default hand drives it home; the soft hand of
+    0.1 (200 N/m limited to 20 N) stalls (< 5 mm after 10)."""
     def strikes_home(changes: dict, most: int = 14) -> tuple[int, float]:
         p = core.SimParams().replace(**changes)
         sim = core.Simulation(p, "nail")
@@ -191,7 +192,7 @@ def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swing
                 return k, sim.nail_depth
         return most + 1, sim.nail_depth
 
-    k, depth = strikes_home(experiments.HAND_FOR_HAMMERING)
+    k, depth = strikes_home({})
     assert k <= 10, (k, depth)
-    k0, depth0 = strikes_home({}, most=10)
+    k0, depth0 = strikes_home(core.operators.SOFT_HAND, most=10)
     assert k0 > 10 and depth0 < 5e-3, (k0, depth0)
