@@ -9,7 +9,9 @@ and the force error, each on one unit, against time before now.
   noise; the range follows the data with hysteresis (it is resent only when the data
   leaves it or fills less than a quarter of it), since a new range rebuilds the chart.
 - Every chart is decimated on the server to a min/max envelope of ``COLUMNS`` columns
-  (core.envelope), so bandwidth is bounded and a 1 ms spike is never dropped.
+  (core.envelope), so bandwidth is bounded and a 1 ms spike is never dropped; each
+  update copies and decimates only the samples new since the last (measured: less
+  than half the CPU of copying and decimating the whole window each time).
 - Axes: fixed width for the tick labels, the unit on each axis, time labelled.
   Double-click a chart (or "Reset chart zoom") to reset its zoom.
 """
@@ -22,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser.uplot as uplot
 
-from core.envelope import minmax_envelope
+from core.envelope import RollingEnvelope
 
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
 CH = {c: i for i, c in enumerate(CHART_CHANNELS)}
@@ -99,6 +101,9 @@ class LiveCharts:
         self.handles: dict = {}
         self._ranges: dict[str, tuple[float, float]] = {}
         self._built: tuple | None = None
+        self._envs: dict[str, RollingEnvelope] = {}
+        self._envs_T = 0.0
+        self._mark = None
         self.build()
 
     def build(self) -> None:
@@ -113,6 +118,7 @@ class LiveCharts:
             self.handles[spec.key] = self._chart(spec, twin, window, 100 + i,
                                                  (-spec.min_span / 2, spec.min_span / 2))
         self._built = (twin, window)
+        self._envs = {}  # drawn again from the recording
 
     def _chart(self, spec: ChartSpec, twin: bool, window: float, order: float, yr):
         series = [uplot.Series(label=label, stroke=colour, width=1.5, scale="y")
@@ -140,44 +146,59 @@ class LiveCharts:
         self.build()
 
     def update(self) -> None:
-        """Redraw from the newest samples."""
+        """Redraw from the newest samples: only those new since the last update are
+        copied and decimated (core.envelope.RollingEnvelope, one per chart)."""
         r = self.runner
         v = r.view
         if self._built != (v.compare, window_s(v.speed)):
             self.build()
-        window = self._built[1]
-        data = r.samples(window, channels=CHART_CHANNELS)
-        if data.shape[1] < 2:
-            return
-        t = data[CH["t"]]
-        g = lambda k: data[CH[k]]  # noqa: E731
-        rows = {
-            "pos": [1e3 * g("x_m"), 1e3 * g("x_s"), 1e3 * g("target")],
-            "force": [g("f_m"), -g("f_s")],
-            "yank": [g("yank_m"), -g("yank_s")],
-            "e_p": [1e3 * (g("x_m") - g("x_s"))],
-            "e_f": [g("f_m") + g("f_s")],
-        }
-        if self._built[0]:
-            tw = r.samples(window, twin=True, channels=TWIN_CHANNELS)
-            k = min(tw.shape[1], t.shape[0])
-            for key, row, scale in (("pos", 0, 1e3), ("force", 1, -1.0)):
-                # the twin started later than the window: hold its first sample (no NaN gaps)
-                y = np.full(t.shape, scale * tw[row, -k] if k else 0.0)
-                if k:
-                    y[-k:] = scale * tw[row, -k:]
-                rows[key].append(y)
-        mode = mode_series(t, v)
-        x = t - t[-1]
-        for key, ys in rows.items():
-            block = np.vstack(ys)
-            finite = block[np.isfinite(block)]
+        twin, window = self._built
+        T = v.params.T_s
+        mark, fresh, data, tw = r.chart_samples(self._mark if self._envs else None, window,
+                                                CHART_CHANNELS, TWIN_CHANNELS if twin else None)
+        self._mark = mark
+        if fresh or self._envs_T != T:
+            n = max(1, int(round(window / T)))
+            k = max(1, n // COLUMNS)
+            self._envs = {s.key: RollingEnvelope(len(s.series) + (1 if twin and s.twin_label else 0) + 1,
+                                                 k, n // k) for s in SPECS}
+            self._envs_T = T
+        if data.shape[1]:
+            t = data[CH["t"]]
+            g = lambda k: data[CH[k]]  # noqa: E731
+            rows = {
+                "pos": [1e3 * g("x_m"), 1e3 * g("x_s"), 1e3 * g("target")],
+                "force": [g("f_m"), -g("f_s")],
+                "yank": [g("yank_m"), -g("yank_s")],
+                "e_p": [1e3 * (g("x_m") - g("x_s"))],
+                "e_f": [g("f_m") + g("f_s")],
+            }
+            if twin:
+                k = 0 if tw is None else min(tw.shape[1], t.shape[0])
+                for key, row, scale in (("pos", 0, 1e3), ("force", 1, -1.0)):
+                    # the twin started later than the window: hold its first sample (no NaN gaps)
+                    y = np.full(t.shape, scale * tw[row, -k] if k else 0.0)
+                    if k:
+                        y[-k:] = scale * tw[row, -k:]
+                    rows[key].append(y)
+            mode = mode_series(t, v)
+            i0 = int(round(t[0] / T))  # the control step: columns at fixed steps
+            for key, ys in rows.items():
+                block = np.empty((len(ys) + 1, t.shape[0]))
+                for i, y in enumerate(ys):
+                    block[i] = y
+                block[-1] = mode
+                self._envs[key].add(i0, t, block)
+        for spec in SPECS:
+            xd, yd = self._envs[spec.key].view()
+            if xd.shape[0] < 2:
+                continue
+            data_rows = yd[:-1]
+            finite = data_rows[np.isfinite(data_rows)]  # the envelope keeps every extreme
             if finite.size:
-                spec = next(s for s in SPECS if s.key == key)
-                self._set_range(key, y_range(float(finite.min()), float(finite.max()), spec.min_span,
-                                             self._ranges.get(key)))
-            xd, yd = minmax_envelope(x, np.vstack([block, mode]), COLUMNS)
-            self.handles[key].data = (xd, *yd)
+                self._set_range(spec.key, y_range(float(finite.min()), float(finite.max()), spec.min_span,
+                                                  self._ranges.get(spec.key)))
+            self.handles[spec.key].data = (xd - xd[-1], *yd)
 
 
 def mode_series(t: np.ndarray, v) -> np.ndarray:

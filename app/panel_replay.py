@@ -22,8 +22,9 @@ import viser.uplot as uplot
 import core
 from core.envelope import minmax_envelope
 from core.metrics import settling_time
+from core.strikes import score_strike, strike_onsets
 
-from .impact import AFTER_S, BEFORE_S, SCORE_S, score_strike, strike_onsets
+from .impact import AFTER_S, BEFORE_S, SCORE_S
 from .pair import other_mode
 
 log = logging.getLogger("yanksim.panel")

@@ -205,7 +205,8 @@ def _check_json(points, step_fraction) -> dict:
 # -- 5. drags ---------------------------------------------------------------------------------------
 def drag(cfg, outdir: Path, prog: Progress) -> dict:
     """The free drag and the drag into the wall, P and PD."""
-    runs = {(w, m): core.simulate(drags.DRAG_INTO_WALL if w else "drag", m, duration=cfg["drag_s"])
+    runs = {(w, m): core.simulate(drags.DRAG_INTO_WALL if w else "drag", m, duration=cfg["drag_s"],
+                                  **core.operators.SOFT_HAND)
             for w in (False, True) for m in ("P", "PD")}
     res = {("wall_" if w else "free_") + m: (drags.wall_drag_metrics(r) if w else drags.free_drag_metrics(r))
            for (w, m), r in runs.items()}

@@ -12,7 +12,22 @@ import pytest
 from app.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server
 
 ARTIFACTS = ROOT / "tests" / "artifacts"
-__all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "Served", "free_port", "start_server"]
+__all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PROJECT_JS", "Served", "free_port", "open_page",
+           "start_server", "viser_frame", "wait_for"]
+
+
+def wait_for(pred, timeout: float = 8.0, poll: float = 0.05):
+    """Poll ``pred`` until it returns something truthy (returned) or ``timeout`` seconds
+    pass (then its last value is returned, so ``assert wait_for(...)`` fails on it)."""
+    import time
+
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        v = pred()
+        if v:
+            return v
+        time.sleep(poll)
+    return pred()
 
 
 @pytest.fixture(scope="session")
@@ -70,3 +85,50 @@ def reproduction(tmp_path_factory):
     out = tmp_path_factory.mktemp("repro")
     assert reproduce.run(out=str(out), readme=None) == 0
     return out, json.loads((out / "results.json").read_text()), (out / "results.md").read_text()
+
+
+# Screen pixel (in the iframe) of a scene node's origin, shifted by dx world units along x.
+PROJECT_JS = """([name, dx]) => {
+  const m = window.__viserMutable;
+  const node = m.nodeRefFromName[name];
+  node.updateWorldMatrix(true, false);
+  const e = node.matrixWorld.elements;
+  const cam = m.camera;
+  cam.updateMatrixWorld();
+  const R = m.nodeRefFromName[""].matrixWorld.elements;  // viser's frame (z up) in three's
+  const v = [e[12] + R[0] * dx, e[13] + R[1] * dx, e[14] + R[2] * dx, 1];
+  const mul = (M, x) => [0, 1, 2, 3].map(
+    r => M[r] * x[0] + M[4 + r] * x[1] + M[8 + r] * x[2] + M[12 + r] * x[3]);
+  const p = mul(cam.projectionMatrix.elements, mul(cam.matrixWorldInverse.elements, v));
+  const rect = m.canvas.getBoundingClientRect();
+  return [rect.left + (p[0] / p[3] + 1) / 2 * rect.width, rect.top + (1 - p[1] / p[3]) / 2 * rect.height];
+}"""
+
+
+def viser_frame(page, timeout=30.0):
+    """The page's viser frame once the client shows the master's handle."""
+    import time
+
+    t = time.monotonic()
+    while time.monotonic() - t < timeout:
+        for f in page.frames[1:]:
+            try:
+                if f.evaluate("!!(window.__viserMutable && window.__viserMutable.nodeRefFromName"
+                              " && window.__viserMutable.nodeRefFromName['/master/handle'])"):
+                    return f
+            except Exception:
+                pass
+        time.sleep(0.25)
+    raise AssertionError("the viser client never showed the master's handle")
+
+
+def open_page(browser, server, viewport=(1400, 900), ready_label: str | None = "PD force control (yank)",
+              ready_text: str | None = None, **options):
+    """A new page on the app, once the panel shows ``ready_label`` (a control's label) or
+    ``ready_text``: (page, viser frame)."""
+    pg = browser.new_page(viewport={"width": viewport[0], "height": viewport[1]}, **options)
+    pg.goto(server.url + "/")
+    frame = viser_frame(pg)
+    ready = frame.get_by_text(ready_text) if ready_text else frame.get_by_label(ready_label)
+    ready.wait_for(timeout=30_000)
+    return pg, frame

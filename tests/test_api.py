@@ -89,7 +89,8 @@ def test_sweep_applies_the_scenarios_events_as_simulate_does(mode):
     for i, k in enumerate((200.0, 400.0)):
         ref = core.simulate("drag", mode, duration=1.0, hand_stiffness_Npm=k)
         assert np.array_equal(s.data[i], ref.array())  # every channel, sample for sample
-    assert s.channel("x_m")[0, -1] == pytest.approx(0.02, abs=2e-3)  # it moved: the event happened
+    x = s.channel("x_m")[0]
+    assert x[:999].max() < 1e-4 < 0.01 < x.max()  # it moved at 0.1 s: the event happened
 
 
 @pytest.mark.parametrize("value,reason", [(float("nan"), "non-finite state"),

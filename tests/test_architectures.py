@@ -8,6 +8,7 @@ import core
 from core import delay_analysis as DA
 from core.controller import desired_accelerations, scaled_sigmas
 from core.linearize import equilibrium, jacobian
+from core.operators import SOFT_HAND  # the hand these were built on
 
 TAIL = 10_000  # the last second at 10 kHz
 
@@ -18,7 +19,7 @@ def tail(x, n=TAIL):
 
 @pytest.mark.parametrize("arch", core.ARCHITECTURES)
 def test_every_architecture_reflects_the_contact_force_without_delay(arch):
-    r = core.simulate("spring", duration=3.0, architecture=arch)
+    r = core.simulate("spring", duration=3.0, architecture=arch, **SOFT_HAND)
     assert r.fault == ""
     f_s = tail(r.f_s)
     assert f_s > 1.0  # pressing the spring
@@ -38,7 +39,8 @@ def test_every_architecture_reflects_the_contact_force_without_delay(arch):
 def test_a_scaled_system_tracks_the_scaled_references(arch, ap, af):
     """The slave follows position_scale x_m and the operator feels force_scale times the
     slave's force, in steady contact with the spring."""
-    r = core.simulate("spring", duration=6.0, architecture=arch, position_scale=ap, force_scale=af)
+    r = core.simulate("spring", duration=6.0, architecture=arch, position_scale=ap, force_scale=af,
+                      **SOFT_HAND)
     n = 2 * TAIL
     assert r.fault == "" and tail(r.f_s, n) > 1.0
     assert tail(r.x_s, n) == pytest.approx(ap * tail(r.x_m, n), rel=2e-3)
@@ -47,7 +49,7 @@ def test_a_scaled_system_tracks_the_scaled_references(arch, ap, af):
 
 def test_scaled_position_position_reflects_the_scaled_force():
     r = core.simulate("spring", duration=3.0, architecture="position-position", position_scale=2.0,
-                      force_scale=2.0)
+                      force_scale=2.0, **SOFT_HAND)
     assert tail(r.f_m) == pytest.approx(-2.0 * tail(r.f_s), rel=0.01)
 
 
@@ -72,7 +74,7 @@ def test_scaled_sigmas_give_eqs_27_28_for_the_scaled_errors():
 
 @pytest.mark.parametrize("arch", core.ARCHITECTURES[1:])
 def test_switching_architecture_live_leaves_the_plants_alone_and_runs_on(arch):
-    sim = core.Simulation(core.SimParams(), "drag")
+    sim = core.Simulation(core.SimParams().replace(**SOFT_HAND), "drag")
     sim.step(2000)  # mid-drag
     before = sim.snapshot()
     sim.set_params(architecture=arch)
@@ -90,7 +92,7 @@ def test_four_channel_hides_the_devices_mass_the_others_do_not():
     """Lawrence's transparency gains cancel the devices' own inertia (below g_a): a quick
     drag costs the hand less force than with position-position's bare 0.6 kg or the
     acceleration scheme's 4 kg virtual master (1 / (sigma3 y2))."""
-    peak = {a: float(np.max(np.abs(core.simulate("drag", duration=0.6, architecture=a).f_op)))
+    peak = {a: float(np.max(np.abs(core.simulate("drag", duration=0.6, architecture=a, **SOFT_HAND).f_op)))
             for a in ("four-channel", "position-position", "acceleration")}
     assert peak["four-channel"] < 0.97 * peak["position-position"] < peak["acceleration"]
 
@@ -109,7 +111,7 @@ def test_four_channel_holds_the_steel_wall_without_delay(scale):
 def test_broken_loop_closed_without_delay_is_the_kernels_own_jacobian():
     """Closing the broken channel with r = s (A + B C, D = 0) must give the modes of the
     delay-free kernel linearised directly (core.linearize)."""
-    p = core.SimParams()
+    p = core.SimParams().replace(**SOFT_HAND)
     loop = DA.broken_loop(p, "spring")
     assert loop.converged and np.all(loop.D == 0.0)
     closed = loop.A + loop.B @ loop.C

@@ -10,46 +10,12 @@ import time
 import numpy as np
 import pytest
 
-from tests.conftest import ARTIFACTS
-
-# Screen pixel (in the iframe) of a scene node's origin, shifted by dx world units along x.
-PROJECT_JS = """([name, dx]) => {
-  const m = window.__viserMutable;
-  const node = m.nodeRefFromName[name];
-  node.updateWorldMatrix(true, false);
-  const e = node.matrixWorld.elements;
-  const cam = m.camera;
-  cam.updateMatrixWorld();
-  const R = m.nodeRefFromName[""].matrixWorld.elements;  // viser's frame (z up) in three's
-  const v = [e[12] + R[0] * dx, e[13] + R[1] * dx, e[14] + R[2] * dx, 1];
-  const mul = (M, x) => [0, 1, 2, 3].map(
-    r => M[r] * x[0] + M[4 + r] * x[1] + M[8 + r] * x[2] + M[12 + r] * x[3]);
-  const p = mul(cam.projectionMatrix.elements, mul(cam.matrixWorldInverse.elements, v));
-  const rect = m.canvas.getBoundingClientRect();
-  return [rect.left + (p[0] / p[3] + 1) / 2 * rect.width, rect.top + (1 - p[1] / p[3]) / 2 * rect.height];
-}"""
-
-
-def viser_frame(page, timeout=30.0):
-    t = time.monotonic()
-    while time.monotonic() - t < timeout:
-        for f in page.frames[1:]:
-            try:
-                if f.evaluate("!!(window.__viserMutable && window.__viserMutable.nodeRefFromName"
-                              " && window.__viserMutable.nodeRefFromName['/master/handle'])"):
-                    return f
-            except Exception:
-                pass
-        time.sleep(0.25)
-    raise AssertionError("the viser client never showed the master's handle")
+from tests.conftest import ARTIFACTS, PROJECT_JS, open_page, viser_frame
 
 
 @pytest.fixture(scope="module")
 def page(server, browser):
-    pg = browser.new_page(viewport={"width": 1400, "height": 900})
-    pg.goto(server.url + "/")
-    frame = viser_frame(pg)
-    frame.get_by_label("PD force control (yank)").wait_for(timeout=30_000)
+    pg, frame = open_page(browser, server)
     yield pg, frame
     pg.close()
 

@@ -3,19 +3,16 @@ simulation through the one command path, and the API's changes show in them."""
 
 from __future__ import annotations
 
-import time
-
 import pytest
 
-from tests.test_browser import viser_frame
+from tests import conftest
+from tests.conftest import open_page
 
 
 @pytest.fixture(scope="module")
 def page(server, browser):
-    pg = browser.new_page(viewport={"width": 1400, "height": 1400})
-    pg.goto(server.url + "/")
-    frame = viser_frame(pg)
-    frame.get_by_text("Channel (delay, architecture, passivity)").wait_for(timeout=30_000)
+    pg, frame = open_page(browser, server, (1400, 1400),
+                          ready_text="Channel (delay, architecture, passivity)")
     yield pg, frame
     server.client.patch("/api/params", json={"delay_s": 0.0, "architecture": "acceleration",
                                              "passivity": "off"})
@@ -36,12 +33,7 @@ def choose(frame, label, option):
 
 
 def wait_for(pred, timeout=5.0):
-    t = time.monotonic()
-    while time.monotonic() - t < timeout:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return False
+    return conftest.wait_for(pred, timeout)
 
 
 def test_the_architecture_dropdown_switches_the_simulation(server, page):

@@ -9,6 +9,9 @@ import time
 
 import pytest
 
+from core.operators import SOFT_HAND
+from tests import conftest
+
 STUBS = """
 (() => {
   const calls = [];
@@ -63,12 +66,7 @@ def state(server) -> dict:
 
 
 def wait_for(pred, timeout=10.0):
-    t = time.monotonic()
-    while time.monotonic() - t < timeout:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return False
+    return conftest.wait_for(pred, timeout)
 
 
 def stick(pg, x: float) -> None:
@@ -121,11 +119,14 @@ def test_free_motion_rumbles_nothing_and_contact_rumbles_with_the_force(server, 
     stick(pg, 0.0)
     time.sleep(1.2)  # the stick at rest for a second hands the hand back
 
-    c.put("/api/scenario", json={"name": "spring"})  # a soft spring: the force grows with the push
+    # a soft spring and the soft hand: the force grows with the push and stays below the
+    # motors' 10 N limit (the default hand, 1000 N/m, already presses 10 N at 0.05 m)
+    c.patch("/api/params", json={f"operator.{k}": v for k, v in SOFT_HAND.items()})
+    c.put("/api/scenario", json={"name": "spring"})
     c.post("/api/reset")
     time.sleep(0.5)
     mags = []
-    for u in (0.15, 0.45):
+    for u in (0.25, 0.6):  # beyond the dead zone (0.15): the stick takes over from where the master is
         pg.evaluate("window.__rumbleCalls.length = 0")
         stick(pg, u)
         time.sleep(1.5)

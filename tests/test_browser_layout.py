@@ -8,7 +8,7 @@ import time
 
 import pytest
 
-from tests.test_browser import PROJECT_JS, viser_frame
+from tests.conftest import PROJECT_JS, viser_frame
 
 CANVAS = ("(() => { const r = window.__viserMutable.canvas.getBoundingClientRect();"
           " return [r.left, r.top, r.width, r.height]; })()")

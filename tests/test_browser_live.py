@@ -14,7 +14,8 @@ import pytest
 
 import core
 from app import experiments
-from tests.test_browser import viser_frame
+from tests import conftest
+from tests.conftest import PROJECT_JS, open_page
 
 FIELD = {"y1": "y1, position P [1/s^2]", "beta": "beta", "gamma": "gamma", "speed": "Speed [x real time]",
          "hand_k": "hand stiffness [N/m]", "wall": "wall stiffness [N/m]", "seconds": "Seconds to export [s]"}
@@ -22,10 +23,7 @@ FIELD = {"y1": "y1, position P [1/s^2]", "beta": "beta", "gamma": "gamma", "spee
 
 @pytest.fixture(scope="module")
 def page(server, browser):
-    pg = browser.new_page(viewport={"width": 1280, "height": 720}, accept_downloads=True)
-    pg.goto(server.url + "/")
-    frame = viser_frame(pg)
-    frame.get_by_label("PD force control (yank)").wait_for(timeout=30_000)
+    pg, frame = open_page(browser, server, (1280, 720), accept_downloads=True)
     yield pg, frame
     pg.close()
 
@@ -39,13 +37,7 @@ def state(server) -> dict:
 
 
 def wait_for(pred, timeout=8.0):
-    t = time.monotonic()
-    while time.monotonic() - t < timeout:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    return pred()
+    return conftest.wait_for(pred, timeout)
 
 
 def field(frame, name):
@@ -116,7 +108,7 @@ def test_a_refused_value_names_itself_and_the_rule_and_the_field_returns(server,
     before = params(server)
     box = type_in(frame, name, text)
     assert refusal(frame, *needles), f"no refusal naming {needles}"
-    shown = {"y1": "3000", "speed": "1", "hand_k": "200"}[name]
+    shown = {"y1": "3000", "speed": "1", "hand_k": f"{core.SimParams().operator.hand_stiffness_Npm:g}"}[name]
     assert wait_for(lambda: box.input_value() == shown), box.input_value()
     assert params(server) == before and state(server)["speed"] == 1.0
     close_notifications(frame)
@@ -228,8 +220,6 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_at_most_ten_swings(
     swung by the real mouse: four pointer positions a swing along a raised cosine to 70 mm
     and back, as fast as the page takes them. Held there, the default hand would press
     the nail with only R0 = 20 N, so every millimetre comes from a strike."""
-    from tests.test_browser import PROJECT_JS
-
     pg, frame = page
     c = server.client
     preset = next(p for p in experiments.PRESETS if p.title.startswith("Hammer the nail yourself"))

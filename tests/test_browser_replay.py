@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from tests.test_browser import viser_frame
+from tests.conftest import viser_frame
 
 
 def test_replay_button_shows_the_same_hand_through_the_other_mode(server, browser):

@@ -10,6 +10,7 @@ import pytest
 import core
 from core.channel import CAPACITY_STEPS, transfer
 from core.delay_analysis import velocity_lag
+from core.operators import SOFT_HAND  # the hand these were built on
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -23,7 +24,7 @@ OLD_CHANNELS = str(GOLDEN[f"{CASES[0][0]}:channels"]).split(",")
 def test_delay_zero_is_bit_identical_to_the_kernel_before_the_channel(case):
     # tools/golden_trace.py ran these cases on commit ffebf5b's core, before the channel
     name, sc, fc, dur, op, kw = case
-    r = core.simulate(sc, fc, duration=dur, operator=op, **kw)
+    r = core.simulate(sc, fc, duration=dur, operator=op, **{**SOFT_HAND, **kw})  # 0.1's hand
     assert list(core.CHANNELS[:len(OLD_CHANNELS)]) == OLD_CHANNELS
     a = np.ascontiguousarray(r.array()[:len(OLD_CHANNELS)], dtype=np.float64)
     coarse = GOLDEN[f"{name}:every200"]

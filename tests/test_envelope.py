@@ -1,6 +1,7 @@
 """core.envelope: the min/max decimator of the charts and the figures."""
 
 import numpy as np
+import pytest
 
 from core.envelope import minmax_envelope
 
@@ -45,3 +46,48 @@ def test_short_series_pass_through_and_uneven_lengths_drop_the_oldest():
     xd, yd = minmax_envelope(x, x[None, :], 100)
     assert xd[0] == 1.0 and xd[-1] == 1000.0  # sample 0 dropped, the newest kept
     assert yd.shape == (1, 200)
+
+
+def test_the_rolling_envelope_matches_the_one_shot_envelope_of_the_same_samples():
+    from core.envelope import RollingEnvelope
+
+    rng = np.random.default_rng(7)
+    n, k, cols = 20_000, 37, 50
+    x = np.arange(n) * 1e-4
+    ys = rng.normal(size=(3, n))
+    ys[1, 5000:5100] = np.nan
+    ys[2, 19_500] = 99.0  # a one-sample spike in the last window
+    env = RollingEnvelope(3, k, cols)
+    i0 = 1003  # not a column boundary: the envelope starts at the next one
+    i = 0
+    while i < n:
+        m = min(int(rng.integers(1, 900)), n - i)
+        env.add(i0 + i, x[i:i + m], ys[:, i:i + m])
+        i += m
+        end = i0 + i  # samples before 'end' are in; complete columns end at a multiple of k
+        done = end // k * k
+        first = max(done - cols * k, (i0 + k - 1) // k * k)
+        xd, yd = env.view()
+        a, b = first - i0, done - i0
+        if b - a > 2 * k:  # (shorter: minmax_envelope passes the samples through)
+            rx, ry = minmax_envelope(x[a:b], ys[:, a:b], (b - a) // k)
+            assert np.array_equal(xd[:len(rx)], rx) and np.array_equal(yd[:, :len(rx)], ry, equal_nan=True)
+        if end > done:  # the filling column: its min and max so far, in time order
+            tail = ys[:, done - i0:end - i0]
+            for r in range(3):
+                if not np.isnan(tail[r]).all():
+                    lo, hi = np.nanargmin(tail[r]), np.nanargmax(tail[r])
+                    assert yd[r, -2:].tolist() == [tail[r, min(lo, hi)], tail[r, max(lo, hi)]]
+    assert n - cols * k < 19_500 and 99.0 in yd  # the spike is in the window: kept
+
+
+def test_a_rolling_envelope_starts_over_when_a_block_does_not_continue():
+    from core.envelope import RollingEnvelope
+
+    env = RollingEnvelope(1, 10, 5)
+    env.add(0, np.arange(100.0), np.arange(100.0)[None, :])
+    env.add(500, np.arange(500.0, 520.0), np.full((1, 20), -1.0))  # a gap: the run restarted
+    xd, yd = env.view()
+    assert xd.tolist() == [500.0, 509.0, 510.0, 519.0] and np.all(yd == -1.0)
+    with pytest.raises(ValueError, match="k=0"):
+        RollingEnvelope(1, 0, 5)

@@ -7,16 +7,11 @@ import numpy as np
 import pytest
 
 import core
+from tests import conftest
 
 
 def wait_for(pred, timeout=5.0):
-    t = time.monotonic()
-    while time.monotonic() - t < timeout:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.05)
-    return pred()
+    return conftest.wait_for(pred, timeout)
 
 
 def test_health_and_page(server):

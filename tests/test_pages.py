@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from tests.test_browser import viser_frame
+from tests.conftest import open_page
 
 
 def _requests_of(browser, url: str, wait_for: str) -> list[str]:
@@ -38,10 +38,7 @@ def test_pages_load_nothing_from_outside_this_server(server, browser, page, text
 
 @pytest.fixture
 def panel(server, browser):
-    pg = browser.new_page(viewport={"width": 1400, "height": 900})
-    pg.goto(server.url + "/")
-    frame = viser_frame(pg)
-    frame.get_by_label("PD force control (yank)").wait_for(timeout=30_000)
+    pg, frame = open_page(browser, server)
     yield pg, frame
     pg.close()
     server.client.put("/api/run", json={"paused": False})

@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import core
-from app import charts, experiments, impact, inputs, panel, scene
+from app import charts, experiments, inputs, panel, scene
+from core import strikes
 
 
 @pytest.mark.parametrize("text,value", [("1e4", 1e4), ("2.5E-3", 2.5e-3), ("-0.5", -0.5), (" 3000 ", 3000.0),
@@ -86,7 +87,7 @@ def _ringing(t0=0.1, f_final=5.8, amp=30.0, zeta=0.1, wn=2 * math.pi * 40, T=1e-
 
 def test_strike_scores_match_a_damped_oscillation_in_closed_form():
     t, f, wn, zeta, wd = _ringing(f_final=30.0, amp=25.0)
-    s = impact.score_strike(t, f, np.linspace(0, 1e-3, len(t)), 0.1, 0.6)
+    s = strikes.score_strike(t, f, np.linspace(0, 1e-3, len(t)), 0.1, 0.6)
     assert s.peak_N == pytest.approx(30.0 + 25.0 * math.exp(-zeta * wn * (math.pi / 2) / wd), rel=0.02)
     # the envelope 25 e^(-zeta wn tau) falls below 5 % of the 30 N step at tau = ln(25/1.5)/(zeta wn)
     bound = math.log(25.0 / 1.5) / (zeta * wn)
@@ -101,9 +102,9 @@ def test_strike_onsets_merge_bounces_and_split_strikes():
     f = np.zeros_like(t)
     for a, b in ((0.1, 0.11), (0.13, 0.14), (0.5, 0.52)):  # a bounce 20 ms later, then a strike
         f[(t >= a) & (t < b)] = 10.0
-    on = impact.strike_onsets(t, f)
+    on = strikes.strike_onsets(t, f)
     assert np.allclose(on, [0.1, 0.5], atol=2e-4)
-    assert len(impact.strike_onsets(t[t >= 0.12], f[t >= 0.12], before=0.1099)) == 1  # 0.13 is a bounce
+    assert len(strikes.strike_onsets(t[t >= 0.12], f[t >= 0.12], before=0.1099)) == 1  # 0.13 is a bounce
 
 
 def _view(compare=False):

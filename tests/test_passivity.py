@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import core
+from core.operators import SOFT_HAND  # the hand these were built on
 from core.passivity import TOLERANCE_J
 
 T = 1e-4
@@ -25,7 +26,7 @@ def run_chunks(p, scenario, seconds, chunk=100):
 def test_the_master_observer_counts_the_hands_work():
     """At rest after pressing the spring, what the master port's observer took in net is
     the work the hand did on the master, sum f_op v_m T (estimates against truth: 5 %)."""
-    sim = core.Simulation(core.SimParams(), "spring")
+    sim = core.Simulation(core.SimParams().replace(**SOFT_HAND), "spring")
     r = sim.step(30_000)
     lk = sim.record.link
     work = float(np.sum(r.f_op * r.v_m) * T)
@@ -68,7 +69,8 @@ def test_wave_channel_is_passive_for_any_constant_delay(scenario):
     """position-position with wave variables: the channel's energy sum T (F_m v_m - F_s v_sd)
     never goes negative, whatever the delay, and the motion stays bounded."""
     for d in (0.0, 0.01, 0.05, 0.2, 0.5):
-        p = core.SimParams().replace(architecture="position-position", passivity="wave", delay_s=d)
+        p = core.SimParams().replace(architecture="position-position", passivity="wave", delay_s=d,
+                                     **SOFT_HAND)
         r, e_min, _ = run_chunks(p, scenario, 3.0)
         assert r.fault == "", d
         assert e_min >= -1e-12, d
@@ -151,5 +153,5 @@ def test_tdpa_observers_stay_within_tolerance_at_100_ms(arch, scenario):
     """Every architecture with TDPA at 100 ms each way, except force-position against the
     wall: its force-display master, flung by the stiff operator robot, moves faster than
     the RFOB can follow, and its observer reads tens of mJ below zero (docs/results)."""
-    r = core.simulate(scenario, duration=4.0, architecture=arch, delay_s=0.1, passivity="tdpa")
+    r = core.simulate(scenario, duration=4.0, architecture=arch, delay_s=0.1, passivity="tdpa", **SOFT_HAND)
     assert r.fault == "" and r.channel_energy.min() >= -TOLERANCE_J
