@@ -298,10 +298,10 @@ class SimPair:
         """Run ``n`` steps of both; an exception restores both and propagates."""
         safe = [(s.snapshot(), self.state(s)) for s in self.sims()]
         try:
-            res = self.main.step(n)
-            self._append(False, res.array())
+            block = self.main.step_array(n)
+            self._append(False, block)
             if self.twin is not None:
-                self._append(True, self.twin.step(n).array())
+                self._append(True, self.twin.step_array(n))
         except Exception:
             for s, (snap, last) in zip(self.sims(), safe, strict=True):
                 s.restore(snap)
@@ -309,7 +309,7 @@ class SimPair:
             raise
         self._held.clear()
         self.inputs.checkpoint()
-        done = len(res)
+        done = block.shape[1]
         bad = self.main.fault or (self.twin.fault if self.twin is not None else "")
         if bad:
             return Advance(done, self._recover(bad, "twin" if not self.main.fault else ""))

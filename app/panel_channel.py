@@ -18,7 +18,7 @@ import numpy as np
 import viser.uplot as uplot
 
 import core
-from core.envelope import minmax_envelope
+from core.envelope import RollingEnvelope
 
 from .callbacks import user_action
 
@@ -40,6 +40,7 @@ class ChannelFolder:
         self.panel = panel
         server, runner = panel.server, panel.runner
         self.runner = runner
+        self._frame, self._mark, self._env, self._env_T = 0, None, None, 0.0
         gui = server.gui
         ch = runner.view.params.channel
         # last in the panel, after the controls that exist before it
@@ -110,12 +111,26 @@ class ChannelFolder:
                 h.value = v
 
     def update(self) -> None:
-        """Redraw the observer chart from the runner's recording."""
-        t, energy = self.runner.samples(WINDOW_S, channels=CHART_CHANNELS)
-        if t.shape[0] < 2:
+        """Redraw the observer chart from the samples new since the last redraw (at the
+        live charts' rate: every other frame)."""
+        self._frame += 1
+        if self._frame % 2:
             return
-        xd, yd = minmax_envelope(t - t[-1], np.vstack([energy, np.zeros_like(t)]), COLUMNS)
-        self.chart.data = (xd, *[np.nan_to_num(y) for y in yd])
+        r = self.runner
+        T = r.view.params.T_s
+        mark, fresh, data, _ = r.chart_samples(self._mark if self._env is not None else None, WINDOW_S,
+                                               CHART_CHANNELS)
+        self._mark = mark
+        if fresh or self._env is None or self._env_T != T:
+            n = int(round(WINDOW_S / T))
+            k = max(1, n // COLUMNS)
+            self._env, self._env_T = RollingEnvelope(1, k, n // k), T
+        if data.shape[1]:
+            self._env.add(int(round(data[0, 0] / T)), data[0], data[1:2])
+        xd, yd = self._env.view()
+        if xd.shape[0] < 2:
+            return
+        self.chart.data = (xd - xd[-1], np.nan_to_num(yd[0]), np.zeros_like(xd))
 
 
 def add_channel_folder(panel) -> ChannelFolder:

@@ -362,7 +362,7 @@ class Runner:
             nail_depth=sim.nail_depth, fault=pair.fault, faults=pair.faults,
             mode_switches=tuple(pair.mode_switches), stats=self._stats.snapshot(self.clock()),
             errors=self.errors.value, published_at=self.clock(),
-            robot_x=float(sim.S[0].robot.x))
+            robot_x=sim.robot_x)
 
     def _publish(self) -> None:
         self.view = self._build_view()  # one reference assignment: readers see old or new

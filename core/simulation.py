@@ -124,11 +124,20 @@ class Simulation:
         self._scenario = get_scenario(scenario)
         self._operator = self._scenario.operator if operator is None else _operator_name(operator)
         self.S = new_state()
+        # plain views of the fields read every chunk: a recarray's attribute access costs
+        # ~20 us a read, these ~0.3 us (the live runner reads them ~10 times a chunk)
+        plain = self.S.view(np.ndarray)
+        self._step, self._fault, self._nail = plain["step"], plain["fault"], plain["nail_depth"]
+        self._robot_x = plain["robot"]["x"]
         self.P = pack(self._params, self._scenario.environment, self._operator)
         self._script = _script(self._scenario, self._params)
-        self._buf = new_samples(buffer)
+        self._set_buffer(buffer)
         self._last = np.zeros(N_CHANNELS)
         self.reset()
+
+    def _set_buffer(self, n: int) -> None:
+        self._buf = new_samples(n)
+        self._flat = self._buf.view(np.ndarray).view(np.float64).reshape(n, N_CHANNELS)
 
     # -- properties -------------------------------------------------------------------
     @property
@@ -164,7 +173,7 @@ class Simulation:
     @property
     def steps(self) -> int:
         """Control periods advanced since the last reset (the index of the next sample)."""
-        return int(self.S[0].step)
+        return int(self._step[0])
 
     @property
     def t(self) -> float:
@@ -174,7 +183,7 @@ class Simulation:
     @property
     def fault(self) -> str:
         """The divergence guard's report ("" if none), see core.guard.FAULTS."""
-        return FAULTS[int(self.S[0].fault)]
+        return FAULTS[int(self._fault[0])]
 
     @property
     def state(self) -> dict[str, float]:
@@ -184,7 +193,12 @@ class Simulation:
     @property
     def nail_depth(self) -> float:
         """How far the nail is in the wood [m]."""
-        return float(self.S[0].nail_depth)
+        return float(self._nail[0])
+
+    @property
+    def robot_x(self) -> float:
+        """The operator robot's position [m] (it stays where it is when not acting)."""
+        return float(self._robot_x[0])
 
     # -- commands ---------------------------------------------------------------------
     def reset(self, x_m0: float | None = None, x_s0: float | None = None) -> None:
@@ -208,18 +222,23 @@ class Simulation:
 
     def step(self, n: int) -> Result:
         """Advance n control periods; returns their samples (a fault stops it early)."""
+        return Result.from_array(self.step_array(n), scenario=self._scenario.name,
+                                 force_control=self.force_control, fault=self.fault)
+
+    def step_array(self, n: int) -> np.ndarray:
+        """As :meth:`step`, the samples as a new channels x samples array (rows in
+        CHANNELS order, as Result.array), without building a Result: the live runner's
+        path, a chunk of ~40 periods 250 times a second."""
         n = int(n)
         if n < 0:
             raise ValueError(f"n={n}: must be >= 0")
         if n > self._buf.shape[0]:
-            self._buf = new_samples(n)
+            self._set_buffer(n)
         done = advance_scripted(self.S, self.P, self._buf, 0, n, *self._script) if n else 0
-        data = self._buf[:done].copy()
-        res = Result.from_samples(data, scenario=self._scenario.name,
-                                  force_control=self.force_control, fault=self.fault)
+        out = self._flat[:done].T.copy()  # a copy always (one sample's rows are contiguous already)
         if done:
-            self._last[:] = data[-1].tolist()
-        return res
+            self._last[:] = out[:, -1]
+        return out
 
     def set_params(self, params: SimParams | None = None, **changes) -> SimParams:
         """Replace the parameters (whole, or by name as SimParams.replace); the state is
