@@ -32,7 +32,7 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
-from tools.measure_live import cpu_seconds, finish  # noqa: E402
+from tools.measure_live import cpu_seconds, finish, write_block  # noqa: E402
 
 PAD = """
 (() => {
@@ -125,9 +125,7 @@ def readme_block(runs: dict[str, dict]) -> str:
 
 def write_readme(readme: str, runs: dict[str, dict]) -> None:
     """Rewrite the block between START and END in ``readme``."""
-    text = open(readme).read()
-    i, j = text.index(START), text.index(END) + len(END)
-    open(readme, "w").write(text[:i] + readme_block(runs) + text[j:])
+    write_block(readme, START, END, readme_block(runs))
 
 
 def main() -> int:

@@ -43,6 +43,38 @@ def finish(out: dict, as_json: bool) -> int:
     return 0
 
 
+def write_block(readme: str, start: str, end: str, block: str) -> None:
+    """Rewrite the text from the marker ``start`` to ``end`` (both kept) in ``readme``."""
+    text = open(readme).read()
+    i, j = text.index(start), text.index(end) + len(end)
+    open(readme, "w").write(text[:i] + block + text[j:])
+
+
+START, END = "<!-- live:start -->", "<!-- live:end -->"
+ROWS = (("real-time factor (sim s per wall s)", "< 1 % off", lambda d: f"{d['sim_over_wall']:.3f}"),
+        ("runner's real-time factor (its 2 s window)", "1.00", lambda d: f"{d['rt_factor_reported']:.4f}"),
+        ("drift (sim minus owed time)", "< 1 ms", lambda d: f"{d['drift_ms']:.2f} ms"),
+        ("late chunks (wake-up > 50 ms after the previous)", "", lambda d: f"{d['late_chunks_over_run']}"),
+        ("server process CPU", "< 30 % of a core", lambda d: f"{d['server_cpu_pct_of_one_core']:.1f} %"),
+        ("bytes/s to the browser (viser websocket)", "",
+         lambda d: f"{d['viser_bytes_per_s_to_browser'] / 1e6:.2f} MB/s"),
+        ("API call -> command applied (median)", "", lambda d: f"{d['command_applied_ms']:.1f} ms"),
+        ("API call -> slave moved 50 um (median / worst)", "< 50 ms",
+         lambda d: f"{d['api_to_slave_moved_ms']:.1f} / {d['api_to_slave_moved_worst_ms']:.1f} ms"),
+        ("of which simulated: target step -> slave moved 50 um", "",
+         lambda d: f"{d['sim_target_to_slave_ms']:.1f} ms"),
+        ("load average (1 min) at the end", "", lambda d: f"{d['load_average_1min']:.1f}"))
+
+
+def readme_block(runs: dict[str, dict]) -> str:
+    """The README's table from saved measurements ({label: this tool's --json output}),
+    one column a run."""
+    L = [START, "", "| figure | target | " + " | ".join(runs) + " |", "|---|---|" + "---|" * len(runs)]
+    L += [f"| {name} | {target} | " + " | ".join(f(d) for d in runs.values()) + " |"
+          for name, target, f in ROWS]
+    return "\n".join(L + ["", END])
+
+
 def bytes_sent(port: int) -> int:
     """Bytes the server has sent on its established sockets from ``port`` (ss's bytes_sent)."""
     out = subprocess.run(["ss", "-tinH", "state", "established", f"( sport = :{port} )"],
@@ -86,7 +118,13 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--root", default=None, help="run the server from another checkout (A/B)")
     ap.add_argument("--compare", action="store_true", help="run the compare twin too (its traces charted)")
+    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
+                    help="only rewrite README's measured block from saved --json outputs, one column each")
     a = ap.parse_args()
+    if a.readme:
+        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.readme[1:])}
+        write_block(a.readme[0], START, END, readme_block(runs))
+        return 0
     from playwright.sync_api import sync_playwright
 
     srv = start_server("--scenario", "nail", root=a.root)
