@@ -38,8 +38,9 @@ unstable, then bisected to one period.
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -89,7 +90,10 @@ class BrokenLoop:
     A, B, C, D: the blocks; packets ordered (master -> slave: x, v, f, aux; slave ->
     master: the same), so r = s closes the delay-free loop and r[k] = s[k - d] the loop
     with d periods of delay each way. fields: the memory, by name. converged: Newton
-    found the equilibrium (residual below ``tol``); residual: max |F(x) - x| / (1 + |x|)."""
+    found the equilibrium (residual below ``tol``); residual: max |F(x) - x| / (1 + |x|).
+
+    G on a root count's base circle (:meth:`circle_gain`) is kept, keyed by the matrices'
+    bytes, so that the counts at several delays of one loop solve it once."""
 
     A: np.ndarray
     B: np.ndarray
@@ -100,6 +104,7 @@ class BrokenLoop:
     converged: bool
     residual: float
     state: np.ndarray
+    _circles: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def gain(self, theta) -> np.ndarray:
         """G(exp(j theta)) = C (zI - A)^-1 B + D for an array of theta: shape
@@ -119,6 +124,21 @@ class BrokenLoop:
             X = np.linalg.solve(M, np.broadcast_to(self.B, (len(zz),) + self.B.shape))
             out[i0:i0 + 2048] = self.C[None] @ X + self.D
         return out
+
+    def circle_gain(self, theta, rho: float) -> tuple[np.ndarray, np.ndarray]:
+        """(z, G(z)) at z = rho exp(j theta): the numbers ``gain_z`` gives for that z,
+        computed once per (theta, rho, matrices) and kept (the last four)."""
+        theta = np.asarray(theta, float)
+        h = hashlib.blake2b(digest_size=16)
+        for a in (self.A, self.B, self.C, self.D, theta):
+            h.update(np.ascontiguousarray(a).tobytes())
+        key = (h.digest(), float(rho))
+        if key not in self._circles:
+            if len(self._circles) >= 4:
+                self._circles.clear()
+            z = rho * np.exp(1j * theta)
+            self._circles[key] = (z, self.gain_z(z))
+        return self._circles[key]
 
 
 def _io_indices(sim: Simulation):
@@ -202,12 +222,15 @@ def unstable_roots(loop: BrokenLoop, d: int, max_points: int = 2 ** 20,
     P_ol = int(np.sum(np.abs(lam) > rho))
     eye = np.eye(loop.B.shape[1])
 
+    def det(z, G):
+        return np.linalg.det(eye[None] - (z ** -d)[:, None, None] * G)
+
     def f(th):
         z = rho * np.exp(1j * th)
-        return np.linalg.det(eye[None] - (z ** -d)[:, None, None] * loop.gain_z(z))
+        return det(z, loop.gain_z(z))
 
     theta = np.linspace(-math.pi, math.pi, max(4096, 16 * (d + 1)) + 1)
-    vals = f(theta)
+    vals = det(*loop.circle_gain(theta, rho))  # the base circle's G is shared by every d
     while True:
         step = np.angle(vals[1:] / vals[:-1])
         bad = np.nonzero(np.abs(step) > math.pi / 4)[0]
@@ -266,6 +289,8 @@ def _crossings(loop: BrokenLoop, n_grid: int):
             glo = g[i, k]
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
+                if mid == lo or mid == hi:  # one ulp apart: the steps left would change nothing
+                    break
                 gm = abs(sorted_eigs(np.array([mid]))[0, k]) - 1.0
                 if np.sign(gm) == np.sign(glo):
                     lo, glo = mid, gm

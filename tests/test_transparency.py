@@ -158,3 +158,26 @@ def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers(
         assert (f"| {r['architecture']} | {1e3 * r['delay_s']:g} | {r['n_above']} of {len(r['counts'])} | "
                 f"{r['max_db']:.2f} | {r['max_deg']:.2f} |") in md
     assert md in (root / "docs" / "results" / "results.md").read_text()
+
+
+def test_root_counts_share_the_circle_and_give_the_numbers_a_fresh_loop_gives():
+    """unstable_roots keeps G on its base circle per loop (core.delay_analysis
+    BrokenLoop.circle_gain): counts at several delays of one loop equal those of a loop
+    that never counted before, to the bit, and a loop whose matrices changed is not
+    served the old G."""
+    import dataclasses
+
+    from core import delay_analysis as da
+    from core import zwidth
+
+    p, sc = zwidth.point_setup(SimParams(), "acceleration", "PD", 1.0, 1e5, 20.0)
+    loop = da.broken_loop(p, sc, settle_s=5 * p.T_s)
+    shared = [da.unstable_roots(loop, d) for d in (0, 40, 60)]
+    assert len(loop._circles) == 1  # one base circle served all three delays
+    fresh = [da.unstable_roots(dataclasses.replace(loop), d) for d in (0, 40, 60)]
+    assert shared == fresh and shared[0] == (0, True) and shared[2][0] > 0
+    z, G = loop.circle_gain(np.linspace(-math.pi, math.pi, 4097), 1.0 + 1e-10)
+    assert np.array_equal(G, loop.gain_z(z))
+    loop.B = 3.0 * loop.B  # another loop gain: counted anew, not from the kept G
+    assert da.unstable_roots(loop, 0) == da.unstable_roots(dataclasses.replace(loop), 0)
+    assert len(loop._circles) == 2
