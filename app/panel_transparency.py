@@ -11,14 +11,19 @@ changes them.
 The computing happens in two worker processes (:class:`TransparencyWorker`; a thread
 would take the GIL from the runner for a linearisation's Python loops: measured, the
 runner's real-time factor fell to 0.89 on a loaded machine), one for the Bode chart and
-the marker, one for the atlas curve (the slow part, ~0.4 s a point, which would otherwise
-hold up the next chart), each with the latest-request-wins rule: requests waiting when
-one ends are dropped but the newest, and a curve is abandoned as soon as a newer request
-waits. The runner thread and viser's event loop never wait for it: the panel's refresh
-(the viewer's frame thread) sends the parameters down a pipe and draws the newest result
-the receiving threads have put down. For each request: the Bode chart (one
-linearisation, ~25 ms of CPU) then the critical delay at the current stiffness (the atlas
-marker, ~0.4 s of CPU) in one lane, the curve point by point in the other.
+the marker, one for the atlas curve (the slow part, ~0.27 s of CPU a point, which would
+otherwise hold up the next chart), each with the latest-request-wins rule: requests
+waiting when one ends are dropped but the newest, and a curve is abandoned as soon as a
+newer request waits. The runner thread and viser's event loop never wait for it: the
+panel's refresh (the viewer's frame thread) sends the parameters down a pipe and draws
+the newest result the receiving threads have put down. For each request: the Bode chart
+(one linearisation, ~25 ms of CPU) then the critical delay at the current stiffness (the
+atlas marker: :func:`core.zwidth.critical_delay` itself, ~0.27 s of CPU, most of it the
+root counts that verify it) in one lane; the curve point by point in the other, which is
+told to drop its curve when the request is made and handed the request only when the
+marker is back, so that the marker has the worker's share of the cores to itself, and
+which leaves the marker's stiffness to the marker. tools/measure_live_transparency.py
+measures the delays (README, docs/measurements/live_transparency.json).
 
 :func:`add_transparency_tab` builds it into a :class:`app.panel.Panel` (a tab beside the
 live charts) and chains its refresh into the panel's ``update_charts``: one line in the
@@ -43,6 +48,7 @@ log = logging.getLogger("yanksim.panel")
 FREQUENCIES_HZ = np.geomspace(0.5, 1000.0, 120)
 ATLAS_STIFFNESSES = (1e2, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6)
 DELAY_CAP_S = 0.55  # the channel's buffer: "stable for every delay" is drawn here
+_HOLD = "hold"  # to the curve lane: abandon the curve in progress, the next job follows
 NICE = 5  # the workers' priority below the server's (0): 10 starved them on a loaded machine
 DELAY_FLOOR_S = 1e-5  # 0 (unstable without delay, or no delay) is drawn here on the log axis
 
@@ -87,30 +93,58 @@ class Atlas:
     marker_latency_s: float
 
 
+def critical_at(params, env, k_Npm: float) -> float:
+    """The linear critical one-way delay [s] of ``params`` (its architecture, force control
+    and filter) on a wall of stiffness ``k_Npm``: :func:`core.zwidth.critical_delay` itself,
+    with the damping of ``env`` (an Environment; the params' wall damping for a spring or
+    free space). 0: unstable without delay, inf: stable for every delay, NaN: unverified
+    (never a guess)."""
+    from core import zwidth
+
+    d_env = env.damping_Nspm if env.kind == "wall" else params.environment.wall_damping_Nspm
+    return zwidth.critical_delay(params, params.channel.architecture, params.controller.force_control,
+                                 1.0, k_Npm, d_env)["delay_s"]
+
+
+def critical_text(c: float) -> str:
+    """A critical delay [s] as the tab prints it: "unverified" for NaN (no number is shown
+    for a point whose root counts did not confirm it), "unstable without delay" for 0,
+    "stable for every delay" for inf, else milliseconds."""
+    return ("unverified" if math.isnan(c) else "unstable without delay" if c == 0 else
+            "stable for every delay" if math.isinf(c) else f"{1e3 * c:.2f} ms")
+
+
+def _with_marker(points: tuple, atlas: Atlas) -> tuple:
+    """The curve's points with the marker's own (k, critical delay) when k is one of the
+    curve's stiffnesses (the curve lane leaves that one to the marker), sorted by k."""
+    if atlas.k_Npm in ATLAS_STIFFNESSES and all(k != atlas.k_Npm for k, _ in points):
+        points = (*points, (atlas.k_Npm, atlas.critical_s))
+    return tuple(sorted(points))
+
+
 def _compute(conn, lane, req, t0, params, env, k) -> None:
     """One request's stages in one lane, each sent back as soon as it is done; it stops as
     soon as a newer request waits in ``conn``. Lane "fast": the Bode chart, then the
     critical delay at the current stiffness (the marker); lane "curve": the atlas curve,
-    point by point."""
-    from core import zwidth
+    point by point, but for the marker's stiffness (the marker brings that point)."""
     from core.transparency import transparency
 
-    arch, fc = params.channel.architecture, params.controller.force_control
-    d_env = env.damping_Nspm if env.kind == "wall" else params.environment.wall_damping_Nspm
     delay = round(params.channel.delay_s / params.T_s) * params.T_s
     if lane == "fast":
         tr = transparency(params, FREQUENCIES_HZ, env)
         conn.send(("bode", Bode(req, tr, time.monotonic() - t0, int(np.sum(tr.llewellyn)))))
         if conn.poll():
             return
-        crit = zwidth.critical_delay(params, arch, fc, 1.0, k, d_env)["delay_s"]
+        crit = critical_at(params, env, k)
         conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0)))
         return
     curve = []
     for kk in ATLAS_STIFFNESSES:
+        if kk == k:
+            continue
         if conn.poll():
             return
-        curve.append((kk, zwidth.critical_delay(params, arch, fc, 1.0, kk, d_env)["delay_s"]))
+        curve.append((kk, critical_at(params, env, kk)))
         conn.send(("curve", (req, tuple(curve))))
 
 
@@ -131,6 +165,8 @@ def _serve(conn, lane: str) -> None:
             return
         if job is None:
             return
+        if job == _HOLD:  # a newer request is on its way: drop the one in hand, wait
+            continue
         try:
             _compute(conn, lane, *job)
         except (EOFError, OSError, BrokenPipeError):
@@ -144,7 +180,9 @@ class TransparencyWorker:
     """Computes in two worker processes (no share of the runner's GIL), one for the Bode
     chart and the marker, one for the slow atlas curve, so a curve in progress never
     delays the next chart; :meth:`submit` never blocks and the newest request wins.
-    Threads receive the results."""
+    Threads receive the results. The curve lane is told to drop its curve at once and
+    is handed the request only when its marker has come back (or failed), so the two
+    never compete for a core while the user waits for the marker."""
 
     def __init__(self):
         ctx = mp.get_context("spawn")  # a fresh interpreter: the server's threads are not forked
@@ -153,6 +191,7 @@ class TransparencyWorker:
         self.bode: Bode | None = None
         self.atlas: Atlas | None = None
         self._curve: tuple = (0, ())
+        self._pending = None  # the newest request the curve lane has not been handed
         self.errors = 0
         self._lanes = []
         for lane in ("fast", "curve"):
@@ -161,8 +200,8 @@ class TransparencyWorker:
                                daemon=True)
             proc.start()
             child.close()
-            rx = threading.Thread(target=self._receive, args=(conn,), name=f"yanksim-transparency-{lane}-rx",
-                                  daemon=True)
+            rx = threading.Thread(target=self._receive, args=(conn, lane),
+                                  name=f"yanksim-transparency-{lane}-rx", daemon=True)
             rx.start()
             self._lanes.append((conn, proc))
 
@@ -172,14 +211,27 @@ class TransparencyWorker:
         with self._lock:
             self._requests += 1
             job = (self._requests, time.monotonic(), params, environment, float(k_Npm))
-            for conn, _ in self._lanes:
-                try:
-                    conn.send(job)
-                except (OSError, ValueError):
-                    self.errors += 1
+            self._send("fast", job)
+            self._send("curve", _HOLD)
+            self._pending = job
             return self._requests
 
-    def _receive(self, conn) -> None:
+    def _send(self, lane: str, message) -> None:
+        """Send to a lane's process (under the lock: two threads send)."""
+        conn = self._lanes[("fast", "curve").index(lane)][0]
+        try:
+            conn.send(message)
+        except (OSError, ValueError):
+            self.errors += 1
+
+    def _hand_curve(self, request: int | None) -> None:
+        """Hand the curve lane the pending request if it is ``request`` (None: whichever)."""
+        job = self._pending
+        if job is not None and (request is None or job[0] == request):
+            self._pending = None
+            self._send("curve", job)
+
+    def _receive(self, conn, lane: str) -> None:
         while True:
             try:
                 kind, value = conn.recv()
@@ -190,15 +242,19 @@ class TransparencyWorker:
                     self.bode = value
                 elif kind == "marker":
                     c = self._curve
-                    self.atlas = dataclasses.replace(value, curve=c[1] if c[0] == value.request else ())
+                    self.atlas = dataclasses.replace(
+                        value, curve=_with_marker(c[1] if c[0] == value.request else (), value))
+                    self._hand_curve(value.request)
                 elif kind == "curve":
                     self._curve = value
                     a = self.atlas
                     if a is not None and a.request == value[0]:
-                        self.atlas = dataclasses.replace(a, curve=value[1])
+                        self.atlas = dataclasses.replace(a, curve=_with_marker(value[1], a))
                 else:
                     self.errors += 1
                     log.warning("transparency computation failed: %s", value)
+                    if lane == "fast":  # no marker will come: the curve need not wait for it
+                        self._hand_curve(None)
 
     def stop(self) -> None:
         """End the worker processes (within ~2 s)."""
@@ -299,12 +355,10 @@ class TransparencyTab:
             you = np.array([_shown(a.delay_s) if k == a.k_Npm else math.nan for k in ks])
             crit = np.array([_shown(a.critical_s) if k == a.k_Npm else math.nan for k in ks])
             self.atlas_chart.data = (np.array(ks, float), y, you, crit)
-            c = a.critical_s
-            cs = ("unverified" if math.isnan(c) else "unstable without delay" if c == 0 else
-                  "stable for every delay" if math.isinf(c) else f"{1e3 * c:.2f} ms")
             self.atlas_md.content = (f"At k = {a.k_Npm:.3g} N/m, delay {1e3 * a.delay_s:g} ms: critical "
-                                     f"delay {cs} (marker {1e3 * a.marker_latency_s:.0f} ms after the "
-                                     f"change; curve {len(a.curve)}/{len(ATLAS_STIFFNESSES)} points).")
+                                     f"delay {critical_text(a.critical_s)} (marker "
+                                     f"{1e3 * a.marker_latency_s:.0f} ms after the change; curve "
+                                     f"{len(a.curve)}/{len(ATLAS_STIFFNESSES)} points).")
 
 
 def add_transparency_tab(panel) -> TransparencyTab:

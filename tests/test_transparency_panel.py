@@ -5,6 +5,7 @@ measured by tools/measure_live_transparency.py, not asserted here.)"""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 
@@ -89,3 +90,52 @@ def test_the_latest_request_wins(live):
     assert wait_for(lambda: w.bode is not None and w.bode.request == last)
     assert w.bode.result.Z_t is not None and runner.view.params.controller.w2 == 20.0
     assert w.errors == 0
+
+
+def test_the_curve_waits_for_the_marker_and_takes_its_point(live):
+    """The curve lane is handed a request only once its marker is back (so the two do not
+    share a core while the user waits for the marker), leaves the marker's stiffness out
+    and the marker's value fills that point: every stiffness of the curve is there."""
+    from app.panel_transparency import ATLAS_STIFFNESSES
+
+    runner, panel = live
+    w = panel.transparency.worker
+    runner.set_params(w2=18.0)
+    panel.transparency.request_if_changed()
+    req = w._requests
+    t = time.monotonic()
+    while time.monotonic() - t < 60 and not (w.atlas is not None and w.atlas.request == req
+                                             and len(w.atlas.curve) == len(ATLAS_STIFFNESSES)):
+        with w._lock:
+            if w._curve[0] == req:  # a curve point of req: its marker came first
+                assert w.atlas is not None and w.atlas.request >= req
+        time.sleep(0.002)
+    a = w.atlas
+    assert a.request == req and [k for k, _ in a.curve] == list(ATLAS_STIFFNESSES)
+    assert dict(a.curve)[a.k_Npm] == a.critical_s and a.k_Npm in ATLAS_STIFFNESSES
+    assert w.errors == 0
+
+
+def test_the_marker_is_the_full_critical_delay_and_unverified_is_no_number():
+    """What the marker shows is core.zwidth.critical_delay of the current settings
+    (architecture, force control, filter, the environment's damping) to the bit; a point
+    whose root counts do not confirm it (a 10x faster filter on a 100 N/m wall) is NaN
+    and printed "unverified", drawn as no point."""
+    from app.panel_transparency import _shown, critical_at, critical_text
+    from core import zwidth
+    from core.contact_modes import scaled_filter
+    from core.params import SimParams
+    from core.transparency import Environment
+
+    base = SimParams()
+    for p, env, k in ((base.replace(w2=12.0), Environment("wall", 1e5, 20.0), 1e5),
+                      (base.replace(force_control="P"), Environment("wall", 1e4, 50.0), 1e4),
+                      (base.replace(architecture="four-channel"), Environment("spring", 1e5), 1e5)):
+        d = env.damping_Nspm if env.kind == "wall" else base.environment.wall_damping_Nspm
+        full = zwidth.critical_delay(p, p.channel.architecture, p.controller.force_control, 1.0, k, d)
+        assert full["verified"] and critical_at(p, env, k) == full["delay_s"]
+    fast = base.replace(**scaled_filter(10.0, base))
+    c = critical_at(fast, Environment("wall", 1e2, 20.0), 1e2)
+    assert math.isnan(c) and critical_text(c) == "unverified" and math.isnan(_shown(c))
+    assert critical_text(0.0) == "unstable without delay" and critical_text(0.00471) == "4.71 ms"
+    assert critical_text(math.inf) == "stable for every delay"
