@@ -1,7 +1,12 @@
 """The Transparency tab's response time and the runner's real-time factor meanwhile
-(figures printed as JSON, nothing asserted).
+(figures printed, nothing asserted).
 
-    .venv/bin/python tools/measure_live_transparency.py [--rounds 3]
+    .venv/bin/python tools/measure_live_transparency.py [--rounds 3] [--json]
+    .venv/bin/python tools/measure_live_transparency.py --readme README.md JSON
+
+The second form measures nothing: it rewrites README's block between
+``<!-- transparency-live:start -->`` and ``<!-- transparency-live:end -->`` from a saved
+``--json`` output (docs/measurements/live_transparency.json).
 
 In one process, as `yanksim serve` assembles them: the real-time runner (wall scenario),
 a viser server and the control panel, with a frame thread calling the panel's refresh at
@@ -15,21 +20,96 @@ a viser server and the control panel, with a frame thread calling the panel's re
 
 For each phase: simulated seconds per wall second (from the runner's clock) and the
 lowest real-time factor the runner reported (its 2 s window), sampled every 100 ms.
+``summary``: the latencies of every change over all rounds (median, 95th percentile,
+largest, how many over 1 s), the slowest phase's simulated seconds per wall second, the
+lowest real-time factor, and the 1-minute load average's range over the run (sampled
+with the real-time factor). viser's banner goes to stderr, so stdout is the figures only.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import statistics
 import sys
 import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from tools.measure_live import finish  # noqa: E402
+
+START, END = "<!-- transparency-live:start -->", "<!-- transparency-live:end -->"
+
+
+def summary(results: list[dict], loads: list[float]) -> dict:
+    """Over every phase of every round: the Bode and marker latencies (median, p95, max,
+    count, how many over 1 s; None, a change never drawn within 30 s, counts as over), the
+    slowest phase's sim s per wall s, the lowest real-time factor, the load's range."""
+    out = {}
+    for key in ("bode_s", "marker_s"):
+        v = [x[key] for r in results for x in (r["latencies_s"] or [])]
+        got = sorted(x for x in v if x is not None)
+        out[key] = {"n": len(v), "median": statistics.median(got) if got else None,
+                    "p95": got[min(len(got) - 1, round(0.95 * (len(got) - 1)))] if got else None,
+                    "max": got[-1] if got else None,
+                    "over_1s": sum(1 for x in v if x is None or x > 1.0)}
+    out["sim_s_per_wall_s_min"] = min(r["sim_s_per_wall_s"] for r in results)
+    rt = [r["min_rt_factor"] for r in results if r["min_rt_factor"] is not None]
+    out["min_rt_factor"] = min(rt) if rt else None
+    out["load_average_1min_during"] = [min(loads), max(loads)] if loads else None
+    return out
+
+
+def readme_block(d: dict) -> str:
+    """README's figures from a saved ``--json`` output."""
+    s = d["summary"]
+    b, m = s["bode_s"], s["marker_s"]
+    lo, hi = s["load_average_1min_during"]
+    rounds = sum(1 for r in d["results"] if r["phase"] == "idle")
+    return "\n".join([
+        START, "",
+        f"Measured by `tools/measure_live_transparency.py` ({rounds} rounds, {b['n']} changes of w2, the "
+        f"machine's 1-minute load average {lo:.1f}-{hi:.1f} on {d['cpus']} cores): the Bode chart drawn "
+        f"{1e3 * b['median']:.0f} ms after a change (median; {1e3 * b['p95']:.0f} ms at the 95th "
+        f"percentile, {1e3 * b['max']:.0f} ms the slowest), the atlas marker {1e3 * m['median']:.0f} ms "
+        f"(95th percentile {1e3 * m['p95']:.0f} ms, slowest {1e3 * m['max']:.0f} ms; {m['over_1s']} of "
+        f"{m['n']} over 1 s); meanwhile the runner kept {s['sim_s_per_wall_s_min']:.3f} simulated seconds "
+        f"per wall second or more in every phase, its reported real-time factor at least "
+        f"{s['min_rt_factor']:.2f} (docs/measurements/live_transparency.json; "
+        f"`python tools/measure_live_transparency.py --readme README.md "
+        f"docs/measurements/live_transparency.json` writes this paragraph).",
+        "", END])
+
+
+def write_readme(readme: str, d: dict) -> None:
+    """Rewrite the block between START and END in ``readme``."""
+    text = open(readme).read()
+    i, j = text.index(START), text.index(END) + len(END)
+    open(readme, "w").write(text[:i] + readme_block(d) + text[j:])
+
 
 def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rounds", type=int, default=3)
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--readme", nargs=2, metavar=("README", "JSON"),
+                    help="measure nothing: rewrite README's block from a saved --json output")
+    a = ap.parse_args()
+    if a.readme:
+        with open(a.readme[1]) as f:
+            write_readme(a.readme[0], json.load(f))
+        return 0
+    out = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count()}
+    with contextlib.redirect_stdout(sys.stderr):  # viser's banner and notices
+        out.update(measure(a.rounds))
+    return finish(out, a.json)
+
+
+def measure(rounds: int) -> dict:
+    """Run the phases ``rounds`` times (module doc); {"results", "summary"}."""
     import viser
 
     from app.launch import free_port
@@ -37,9 +117,6 @@ def main() -> int:
     from app.runner import Runner
     from app.server import warm_up
 
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--rounds", type=int, default=3)
-    a = ap.parse_args()
     warm_up()
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
     runner = Runner(scenario="wall")
@@ -56,12 +133,14 @@ def main() -> int:
 
     threading.Thread(target=frames, daemon=True).start()
     rtf: list[float] = []
+    loads: list[float] = []
     sampling = threading.Event()
 
     def sample():
         while not stop.is_set():
             if sampling.is_set():
                 rtf.append(runner.view.stats.rt_factor)
+                loads.append(os.getloadavg()[0])
             time.sleep(0.1)
 
     threading.Thread(target=sample, daemon=True).start()
@@ -115,7 +194,7 @@ def main() -> int:
     while tab._drawn_atlas is None:
         time.sleep(0.1)
     results = []
-    for _ in range(a.rounds):
+    for _ in range(rounds):
         results.append(phase("idle", lambda: time.sleep(4.0)))
         results.append(phase("steps", steps))
         results.append(phase("drag", drag))
@@ -123,9 +202,7 @@ def main() -> int:
     tab.worker.stop()
     runner.stop()
     server.stop()
-    print(json.dumps({"load_avg_at_end": os.getloadavg(), "cpus": os.cpu_count(), "results": results},
-                     indent=1))
-    return 0
+    return {"results": results, "summary": summary(results, loads)}
 
 
 if __name__ == "__main__":
