@@ -118,9 +118,12 @@ class BrokenLoop:
         z = np.atleast_1d(np.asarray(z, complex))
         n = self.A.shape[0]
         out = np.empty((len(z), self.C.shape[0], self.B.shape[1]), complex)
+        diag = np.arange(n)
         for i0 in range(0, len(z), 2048):
             zz = z[i0:i0 + 2048]
-            M = zz[:, None, None] * np.eye(n)[None] - self.A[None]
+            M = np.empty((len(zz), n, n), complex)
+            M[:] = -self.A
+            M[:, diag, diag] += zz[:, None]  # zI - A, the numbers of zz * I - A without its n^2 products
             X = np.linalg.solve(M, np.broadcast_to(self.B, (len(zz),) + self.B.shape))
             out[i0:i0 + 2048] = self.C[None] @ X + self.D
         return out
