@@ -70,20 +70,23 @@ def environment_for(params, scenario_environment: str):
 
 @dataclass(frozen=True)
 class Bode:
-    """One computed Bode chart: for ``request`` (a counter), the Transparency result and
-    the seconds from the request to its end."""
+    """One computed Bode chart: for ``request`` (a counter), the Transparency result, the
+    seconds from the request to its end, the frequencies absolutely stable (Llewellyn) and
+    the CPU seconds the worker spent on it."""
 
     request: int
     result: object
     latency_s: float
     stable: int
+    cpu_s: float = math.nan
 
 
 @dataclass(frozen=True)
 class Atlas:
     """The atlas of one request: stiffness of the marker, its delay, the critical delay at
     it (s; NaN unverified), the curve's points so far [(k, critical delay)], the seconds
-    from the request to the marker."""
+    from the request to the marker and the CPU seconds the worker spent on the request
+    up to the marker (the Bode chart's included)."""
 
     request: int
     k_Npm: float
@@ -91,6 +94,7 @@ class Atlas:
     critical_s: float
     curve: tuple
     marker_latency_s: float
+    marker_cpu_s: float = math.nan
 
 
 def critical_at(params, env, k_Npm: float) -> float:
@@ -131,12 +135,14 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
 
     delay = round(params.channel.delay_s / params.T_s) * params.T_s
     if lane == "fast":
+        c0 = time.process_time()
         tr = transparency(params, FREQUENCIES_HZ, env)
-        conn.send(("bode", Bode(req, tr, time.monotonic() - t0, int(np.sum(tr.llewellyn)))))
+        conn.send(("bode", Bode(req, tr, time.monotonic() - t0, int(np.sum(tr.llewellyn)),
+                                time.process_time() - c0)))
         if conn.poll():
             return
         crit = critical_at(params, env, k)
-        conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0)))
+        conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0, time.process_time() - c0)))
         return
     curve = []
     for kk in ATLAS_STIFFNESSES:

@@ -14,7 +14,8 @@ a viser server and the control panel, with a frame thread calling the panel's re
 
 - ``idle``: 4 s with no change (the reference real-time factor);
 - ``steps``: w2 set to a new value every 2 s (3 changes): seconds from the command to
-  the Bode chart drawn, and to the atlas marker drawn;
+  the Bode chart drawn, and to the atlas marker drawn, and the CPU seconds the worker
+  spent on each (the marker's including the Bode chart's);
 - ``drag``: w2 moved every 50 ms for 1 s (what a slider drag sends), then let go:
   seconds from the last move to its Bode chart and marker drawn.
 
@@ -46,16 +47,19 @@ START, END = "<!-- transparency-live:start -->", "<!-- transparency-live:end -->
 
 def summary(results: list[dict], loads: list[float]) -> dict:
     """Over every phase of every round: the Bode and marker latencies (median, p95, max,
-    count, how many over 1 s; None, a change never drawn within 30 s, counts as over), the
-    slowest phase's sim s per wall s, the lowest real-time factor, the load's range."""
+    count, how many over 1 s; None, a change never drawn within 30 s, counts as over) and
+    the worker's CPU seconds for them, the slowest phase's sim s per wall s, the lowest
+    real-time factor, the load's range."""
     out = {}
-    for key in ("bode_s", "marker_s"):
+    for key in ("bode_s", "marker_s", "bode_cpu_s", "marker_cpu_s"):
         v = [x[key] for r in results for x in (r["latencies_s"] or [])]
         got = sorted(x for x in v if x is not None)
         out[key] = {"n": len(v), "median": statistics.median(got) if got else None,
                     "p95": got[min(len(got) - 1, round(0.95 * (len(got) - 1)))] if got else None,
                     "max": got[-1] if got else None,
                     "over_1s": sum(1 for x in v if x is None or x > 1.0)}
+        if key.endswith("cpu_s"):
+            del out[key]["over_1s"]
     out["sim_s_per_wall_s_min"] = min(r["sim_s_per_wall_s"] for r in results)
     rt = [r["min_rt_factor"] for r in results if r["min_rt_factor"] is not None]
     out["min_rt_factor"] = min(rt) if rt else None
@@ -146,16 +150,18 @@ def measure(rounds: int) -> dict:
     threading.Thread(target=sample, daemon=True).start()
 
     def drawn_after(req, t0):
-        """Seconds from t0 until the Bode and the marker of a request >= req are drawn."""
-        tb = ta = None
-        while time.monotonic() - t0 < 30 and (tb is None or ta is None):
+        """For the Bode and the marker of a request >= req: seconds from t0 until drawn, and
+        the CPU seconds the worker spent on it ({"bode_s", "marker_s", "bode_cpu_s",
+        "marker_cpu_s"}; None: not drawn within 30 s)."""
+        out = dict.fromkeys(("bode_s", "marker_s", "bode_cpu_s", "marker_cpu_s"))
+        while time.monotonic() - t0 < 30 and (out["bode_s"] is None or out["marker_s"] is None):
             b, at = tab._drawn_bode, tab._drawn_atlas
-            if tb is None and b is not None and b.request >= req:
-                tb = round(time.monotonic() - t0, 3)
-            if ta is None and at is not None and at.request >= req:
-                ta = round(time.monotonic() - t0, 3)
+            if out["bode_s"] is None and b is not None and b.request >= req:
+                out.update(bode_s=round(time.monotonic() - t0, 3), bode_cpu_s=round(b.cpu_s, 3))
+            if out["marker_s"] is None and at is not None and at.request >= req:
+                out.update(marker_s=round(time.monotonic() - t0, 3), marker_cpu_s=round(at.marker_cpu_s, 3))
             time.sleep(0.005)
-        return tb, ta
+        return out
 
     def phase(name, body):
         rtf.clear()
@@ -175,8 +181,7 @@ def measure(rounds: int) -> dict:
             t_cmd = time.monotonic()
             r0 = tab.worker._requests
             runner.set_params(w2=next(w2s))
-            tb, ta = drawn_after(r0 + 1, t_cmd)
-            out.append({"bode_s": tb, "marker_s": ta})
+            out.append(drawn_after(r0 + 1, t_cmd))
             time.sleep(max(0.0, 2.0 - (time.monotonic() - t_cmd)))
         return out
 
@@ -187,9 +192,9 @@ def measure(rounds: int) -> dict:
         t_cmd = time.monotonic()
         r0 = tab.worker._requests
         runner.set_params(w2=next(w2s))
-        tb, ta = drawn_after(r0 + 1, t_cmd)
+        out = drawn_after(r0 + 1, t_cmd)
         time.sleep(1.0)
-        return [{"bode_s": tb, "marker_s": ta}]
+        return [out]
 
     while tab._drawn_atlas is None:
         time.sleep(0.1)
