@@ -2,11 +2,11 @@
 (figures printed, nothing asserted).
 
     .venv/bin/python tools/measure_live_transparency.py [--rounds 3] [--json]
-    .venv/bin/python tools/measure_live_transparency.py --readme README.md JSON
+    .venv/bin/python tools/measure_live_transparency.py --readme README.md LABEL=JSON ...
 
-The second form measures nothing: it rewrites README's block between
-``<!-- transparency-live:start -->`` and ``<!-- transparency-live:end -->`` from a saved
-``--json`` output (docs/measurements/live_transparency.json).
+The second form measures nothing: it rewrites README's table between
+``<!-- transparency-live:start -->`` and ``<!-- transparency-live:end -->`` from saved
+``--json`` outputs (docs/measurements/live_transparency*.json), one row each.
 
 In one process, as `yanksim serve` assembles them: the real-time runner (wall scenario),
 a viser server and the control panel, with a frame thread calling the panel's refresh at
@@ -34,6 +34,7 @@ import contextlib
 import json
 import os
 import statistics
+import subprocess
 import sys
 import threading
 import time
@@ -67,46 +68,56 @@ def summary(results: list[dict], loads: list[float]) -> dict:
     return out
 
 
-def readme_block(d: dict) -> str:
-    """README's figures from a saved ``--json`` output."""
-    s = d["summary"]
-    b, m = s["bode_s"], s["marker_s"]
-    lo, hi = s["load_average_1min_during"]
-    rounds = sum(1 for r in d["results"] if r["phase"] == "idle")
-    return "\n".join([
-        START, "",
-        f"Measured by `tools/measure_live_transparency.py` ({rounds} rounds, {b['n']} changes of w2, the "
-        f"machine's 1-minute load average {lo:.1f}-{hi:.1f} on {d['cpus']} cores): the Bode chart drawn "
-        f"{1e3 * b['median']:.0f} ms after a change (median; {1e3 * b['p95']:.0f} ms at the 95th "
-        f"percentile, {1e3 * b['max']:.0f} ms the slowest), the atlas marker {1e3 * m['median']:.0f} ms "
-        f"(95th percentile {1e3 * m['p95']:.0f} ms, slowest {1e3 * m['max']:.0f} ms; {m['over_1s']} of "
-        f"{m['n']} over 1 s); meanwhile the runner kept {s['sim_s_per_wall_s_min']:.3f} simulated seconds "
-        f"per wall second or more in every phase, its reported real-time factor at least "
-        f"{s['min_rt_factor']:.2f} (docs/measurements/live_transparency.json; "
-        f"`python tools/measure_live_transparency.py --readme README.md "
-        f"docs/measurements/live_transparency.json` writes this paragraph).",
-        "", END])
+def readme_block(runs: dict[str, dict]) -> str:
+    """README's table from saved ``--json`` outputs ({label: output})."""
+    ms = lambda x: f"{1e3 * x:.0f}"  # noqa: E731
+    L = [START, "", "| measured | changes of w2 | 1-min load average | Bode chart drawn, median / p95 / max "
+         "[ms] | marker drawn, median / p95 / max [ms] | marker over 1 s | worker CPU per marker [ms] | "
+         "sim s per wall s (slowest phase) | lowest rt factor |", "|---|---|---|---|---|---|---|---|---|"]
+    for label, d in runs.items():
+        s = d["summary"]
+        b, m = s["bode_s"], s["marker_s"]
+        lo, hi = s["load_average_1min_during"]
+        cpu = s.get("marker_cpu_s", {}).get("median")
+        L.append(f"| {label} | {m['n']} | {lo:.1f}-{hi:.1f} | {ms(b['median'])} / {ms(b['p95'])} / "
+                 f"{ms(b['max'])} | {ms(m['median'])} / {ms(m['p95'])} / {ms(m['max'])} | {m['over_1s']} | "
+                 f"{ms(cpu) if cpu is not None else '-'} | {s['sim_s_per_wall_s_min']:.3f} | "
+                 f"{s['min_rt_factor']:.2f} |")
+    L += ["", END]
+    return "\n".join(L)
 
 
-def write_readme(readme: str, d: dict) -> None:
+def write_readme(readme: str, runs: dict[str, dict]) -> None:
     """Rewrite the block between START and END in ``readme``."""
     text = open(readme).read()
     i, j = text.index(START), text.index(END) + len(END)
-    open(readme, "w").write(text[:i] + readme_block(d) + text[j:])
+    open(readme, "w").write(text[:i] + readme_block(runs) + text[j:])
+
+
+def commit() -> str:
+    """The worktree's commit (``git describe --always --dirty``), or "unknown"."""
+    try:
+        return subprocess.run(["git", "describe", "--always", "--dirty"], capture_output=True, text=True,
+                              cwd=os.path.dirname(os.path.abspath(__file__)), timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--readme", nargs=2, metavar=("README", "JSON"),
-                    help="measure nothing: rewrite README's block from a saved --json output")
+    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
+                    help="measure nothing: rewrite README's block from saved --json outputs")
     a = ap.parse_args()
     if a.readme:
-        with open(a.readme[1]) as f:
-            write_readme(a.readme[0], json.load(f))
+        runs = {}
+        for lab, path in (x.split("=", 1) for x in a.readme[1:]):
+            with open(path) as f:
+                runs[lab] = json.load(f)
+        write_readme(a.readme[0], runs)
         return 0
-    out = {"load_average_before": os.getloadavg(), "cpus": os.cpu_count()}
+    out = {"commit": commit(), "load_average_before": os.getloadavg(), "cpus": os.cpu_count()}
     with contextlib.redirect_stdout(sys.stderr):  # viser's banner and notices
         out.update(measure(a.rounds))
     return finish(out, a.json)
