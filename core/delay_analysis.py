@@ -220,7 +220,8 @@ def unstable_roots(loop: BrokenLoop, d: int, max_points: int = 2 ** 20,
     eigenvalues beyond rho give P - W (a root between 1 and rho grows by less than 1e-10
     per period). The circle is sampled on a grid refined wherever the phase of f steps
     by more than pi/4; ``reliable`` is False if that needed more than max_points or f
-    vanished on it."""
+    vanished on it. The base grid's lower half is the upper half mirrored (a real loop
+    has f(conj z) = conj f(z)), its G solved once per loop for every d."""
     lam = np.linalg.eigvals(loop.A)
     P_ol = int(np.sum(np.abs(lam) > rho))
     eye = np.eye(loop.B.shape[1])
@@ -232,8 +233,10 @@ def unstable_roots(loop: BrokenLoop, d: int, max_points: int = 2 ** 20,
         z = rho * np.exp(1j * th)
         return det(z, loop.gain_z(z))
 
-    theta = np.linspace(-math.pi, math.pi, max(4096, 16 * (d + 1)) + 1)
-    vals = det(*loop.circle_gain(theta, rho))  # the base circle's G is shared by every d
+    n = max(4096, 16 * (d + 1))  # even: theta[n // 2] is 0
+    theta = np.linspace(-math.pi, math.pi, n + 1)
+    upper = det(*loop.circle_gain(theta[n // 2:], rho))
+    vals = np.concatenate([np.conj(upper[:0:-1]), upper])
     while True:
         step = np.angle(vals[1:] / vals[:-1])
         bad = np.nonzero(np.abs(step) > math.pi / 4)[0]

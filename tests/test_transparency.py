@@ -162,9 +162,10 @@ def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers(
 
 def test_root_counts_share_the_circle_and_give_the_numbers_a_fresh_loop_gives():
     """unstable_roots keeps G on its base circle per loop (core.delay_analysis
-    BrokenLoop.circle_gain): counts at several delays of one loop equal those of a loop
-    that never counted before, to the bit, and a loop whose matrices changed is not
-    served the old G."""
+    BrokenLoop.circle_gain) and mirrors its lower half from the upper: counts at several
+    delays of one loop equal those of a loop that never counted before, and the winding
+    of det(I - z^-d G) on the whole circle solved point by point; a loop whose matrices
+    changed is not served the old G."""
     import dataclasses
 
     from core import delay_analysis as da
@@ -172,12 +173,21 @@ def test_root_counts_share_the_circle_and_give_the_numbers_a_fresh_loop_gives():
 
     p, sc = zwidth.point_setup(SimParams(), "acceleration", "PD", 1.0, 1e5, 20.0)
     loop = da.broken_loop(p, sc, settle_s=5 * p.T_s)
-    shared = [da.unstable_roots(loop, d) for d in (0, 40, 60)]
+    delays = (0, 40, 60)
+    shared = [da.unstable_roots(loop, d) for d in delays]
     assert len(loop._circles) == 1  # one base circle served all three delays
-    fresh = [da.unstable_roots(dataclasses.replace(loop), d) for d in (0, 40, 60)]
-    assert shared == fresh and shared[0] == (0, True) and shared[2][0] > 0
-    z, G = loop.circle_gain(np.linspace(-math.pi, math.pi, 4097), 1.0 + 1e-10)
-    assert np.array_equal(G, loop.gain_z(z))
+    assert shared == [da.unstable_roots(dataclasses.replace(loop), d) for d in delays]
+    assert shared[0] == (0, True) and shared[2][0] > 0
+    # the whole circle point by point, dense where the drift mode sits near z = 1
+    th = np.union1d(np.linspace(-math.pi, math.pi, 8193), np.linspace(-0.02, 0.02, 4001))
+    z = (1.0 + 1e-10) * np.exp(1j * th)
+    G = loop.gain_z(z)
+    P = int(np.sum(np.abs(np.linalg.eigvals(loop.A)) > abs(z[0])))
+    for d, (n, ok) in zip(delays, shared, strict=True):
+        f = np.linalg.det(np.eye(8)[None] - (z ** -d)[:, None, None] * G)
+        step = np.angle(np.append(f[1:], f[0]) / f)
+        assert ok and np.max(np.abs(step)) < math.pi / 4  # that sampling resolves f
+        assert n == P - round(np.sum(step) / (2 * math.pi))
     loop.B = 3.0 * loop.B  # another loop gain: counted anew, not from the kept G
     assert da.unstable_roots(loop, 0) == da.unstable_roots(dataclasses.replace(loop), 0)
     assert len(loop._circles) == 2
