@@ -11,19 +11,24 @@ changes them.
 The computing happens in two worker processes (:class:`TransparencyWorker`; a thread
 would take the GIL from the runner for a linearisation's Python loops: measured, the
 runner's real-time factor fell to 0.89 on a loaded machine), one for the Bode chart and
-the marker, one for the atlas curve (the slow part, ~0.27 s of CPU a point, which would
+the marker, one for the atlas curve (the slow part, ~0.2 s of CPU a point, which would
 otherwise hold up the next chart), each with the latest-request-wins rule: requests
 waiting when one ends are dropped but the newest, and a curve is abandoned as soon as a
 newer request waits. The runner thread and viser's event loop never wait for it: the
 panel's refresh (the viewer's frame thread) sends the parameters down a pipe and draws
 the newest result the receiving threads have put down. For each request: the Bode chart
 (one linearisation, ~25 ms of CPU) then the critical delay at the current stiffness (the
-atlas marker: :func:`core.zwidth.critical_delay` itself, ~0.27 s of CPU, most of it the
-root counts that verify it) in one lane; the curve point by point in the other, which is
-told to drop its curve when the request is made and handed the request only when the
-marker is back, so that the marker has the worker's share of the cores to itself, and
-which leaves the marker's stiffness to the marker. tools/measure_live_transparency.py
-measures the delays (README, docs/measurements/live_transparency.json).
+atlas marker: :func:`core.zwidth.critical_delay` itself, ~0.2 s of CPU: the crossing
+search about half, the root counts that verify it and the linearisation the rest) in one
+lane; the curve point by point in the other, which is told to drop its curve when the
+request is made and handed the request only when the marker is back, so that the marker
+has the worker's share of the cores to itself, and which leaves the marker's stiffness
+to the marker. A new request also abandons a marker or curve point still in progress for
+an older one (a signal; a Bode chart runs to its end, so a drag draws them). On a busy
+machine the marker's delay is that CPU time stretched: where the kernel shares the cores
+between sessions (Linux's autogroup), the niced worker gets what the server's session
+has left after the runner. tools/measure_live_transparency.py measures the delays and
+the worker's CPU (README, docs/measurements/live_transparency*.json).
 
 :func:`add_transparency_tab` builds it into a :class:`app.panel.Panel` (a tab beside the
 live charts) and chains its refresh into the panel's ``update_charts``: one line in the
@@ -32,10 +37,13 @@ panel.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import logging
 import math
 import multiprocessing as mp
+import os
+import signal
 import threading
 import time
 from dataclasses import dataclass
@@ -126,11 +134,38 @@ def _with_marker(points: tuple, atlas: Atlas) -> tuple:
     return tuple(sorted(points))
 
 
+class _Abandoned(BaseException):
+    """Raised in a worker by :data:`ABANDON` while it computes what a newer request made
+    stale (a BaseException: no ``except Exception`` on the way swallows it)."""
+
+
+ABANDON = getattr(signal, "SIGUSR1", None)  # the panel's "a newer request waits" to a worker
+_abandonable = [False]  # set only around a computation: never while a message is in transit
+
+
+def _abandon(signum, frame) -> None:
+    if _abandonable[0]:
+        _abandonable[0] = False
+        raise _Abandoned
+
+
+@contextlib.contextmanager
+def _may_abandon():
+    """The block may be cut short by :data:`ABANDON` (raising :class:`_Abandoned`)."""
+    _abandonable[0] = True
+    try:
+        yield
+    finally:
+        _abandonable[0] = False
+
+
 def _compute(conn, lane, req, t0, params, env, k) -> None:
     """One request's stages in one lane, each sent back as soon as it is done; it stops as
-    soon as a newer request waits in ``conn``. Lane "fast": the Bode chart, then the
-    critical delay at the current stiffness (the marker); lane "curve": the atlas curve,
-    point by point, but for the marker's stiffness (the marker brings that point)."""
+    soon as a newer request waits in ``conn``, and a marker or a curve point in progress
+    is abandoned when the panel signals :data:`ABANDON` (a Bode chart never is: during a
+    drag each one is drawn). Lane "fast": the Bode chart, then the critical delay at the
+    current stiffness (the marker); lane "curve": the atlas curve, point by point, but for
+    the marker's stiffness (the marker brings that point)."""
     from core.transparency import transparency
 
     delay = round(params.channel.delay_s / params.T_s) * params.T_s
@@ -141,7 +176,8 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
                                 time.process_time() - c0)))
         if conn.poll():
             return
-        crit = critical_at(params, env, k)
+        with _may_abandon():
+            crit = critical_at(params, env, k)
         conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0, time.process_time() - c0)))
         return
     curve = []
@@ -150,18 +186,20 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
             continue
         if conn.poll():
             return
-        curve.append((kk, critical_at(params, env, kk)))
+        with _may_abandon():
+            crit = critical_at(params, env, kk)
+        curve.append((kk, crit))
         conn.send(("curve", (req, tuple(curve))))
 
 
 def _serve(conn, lane: str) -> None:
     """A worker process: take the newest request, compute its lane, repeat; exit when the
     panel's end of the pipe closes or sends None."""
-    import contextlib
-    import os
-
     with contextlib.suppress(OSError):
         os.nice(NICE)  # the runner's real-time work goes first when the cores are busy
+    if ABANDON is not None:
+        signal.signal(ABANDON, _abandon)
+    conn.send(("ready", None))  # from now on the panel may signal (before, it would kill)
     while True:
         try:
             job = conn.recv()
@@ -175,6 +213,8 @@ def _serve(conn, lane: str) -> None:
             continue
         try:
             _compute(conn, lane, *job)
+        except _Abandoned:  # a newer request (or a hold) is in the pipe
+            continue
         except (EOFError, OSError, BrokenPipeError):
             return
         except Exception as e:  # report and wait for the next request
@@ -188,7 +228,9 @@ class TransparencyWorker:
     delays the next chart; :meth:`submit` never blocks and the newest request wins.
     Threads receive the results. The curve lane is told to drop its curve at once and
     is handed the request only when its marker has come back (or failed), so the two
-    never compete for a core while the user waits for the marker."""
+    never compete for a core while the user waits for the marker; a marker or curve point
+    in progress for an older request is abandoned then and there (:data:`ABANDON`, sent
+    once the lane has said it is ready for it)."""
 
     def __init__(self):
         ctx = mp.get_context("spawn")  # a fresh interpreter: the server's threads are not forked
@@ -198,6 +240,7 @@ class TransparencyWorker:
         self.atlas: Atlas | None = None
         self._curve: tuple = (0, ())
         self._pending = None  # the newest request the curve lane has not been handed
+        self._ready = [False, False]  # a lane's process has its ABANDON handler
         self.errors = 0
         self._lanes = []
         for lane in ("fast", "curve"):
@@ -220,6 +263,10 @@ class TransparencyWorker:
             self._send("fast", job)
             self._send("curve", _HOLD)
             self._pending = job
+            for (_, proc), ready in zip(self._lanes, self._ready, strict=True):
+                if ready and ABANDON is not None:  # what they compute for older requests is stale
+                    with contextlib.suppress(OSError):
+                        os.kill(proc.pid, ABANDON)
             return self._requests
 
     def _send(self, lane: str, message) -> None:
@@ -244,7 +291,9 @@ class TransparencyWorker:
             except (EOFError, OSError, TypeError, ValueError):
                 return
             with self._lock:
-                if kind == "bode":
+                if kind == "ready":
+                    self._ready[("fast", "curve").index(lane)] = True
+                elif kind == "bode":
                     self.bode = value
                 elif kind == "marker":
                     c = self._curve

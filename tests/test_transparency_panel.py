@@ -89,7 +89,28 @@ def test_the_latest_request_wins(live):
     last = w._requests
     assert wait_for(lambda: w.bode is not None and w.bode.request == last)
     assert w.bode.result.Z_t is not None and runner.view.params.controller.w2 == 20.0
+    assert wait_for(lambda: w.atlas is not None and w.atlas.request == last)  # the stale ones abandoned
     assert w.errors == 0
+
+
+def test_a_stale_computation_is_abandoned_and_nothing_else_is():
+    """The worker's ABANDON signal cuts short only a block marked abandonable (a marker
+    or a curve point), never a message in transit or a Bode chart."""
+    import os
+    import signal
+
+    from app import panel_transparency as pt
+
+    old = signal.signal(pt.ABANDON, pt._abandon)
+    try:
+        with pytest.raises(pt._Abandoned), pt._may_abandon():
+            os.kill(os.getpid(), pt.ABANDON)
+            time.sleep(1.0)  # the handler raises at the next bytecode, long before this ends
+        os.kill(os.getpid(), pt.ABANDON)  # outside: ignored
+        time.sleep(0.01)
+        assert pt._abandonable == [False]
+    finally:
+        signal.signal(pt.ABANDON, old)
 
 
 def test_the_curve_waits_for_the_marker_and_takes_its_point(live):
