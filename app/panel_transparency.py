@@ -141,6 +141,7 @@ class _Abandoned(BaseException):
 
 ABANDON = getattr(signal, "SIGUSR1", None)  # the panel's "a newer request waits" to a worker
 _abandonable = [False]  # set only around a computation: never while a message is in transit
+_announced = [False]  # this worker has told the panel it may signal
 
 
 def _abandon(signum, frame) -> None:
@@ -150,13 +151,18 @@ def _abandon(signum, frame) -> None:
 
 
 @contextlib.contextmanager
-def _may_abandon():
-    """The block may be cut short by :data:`ABANDON` (raising :class:`_Abandoned`)."""
+def _may_abandon(conn):
+    """The block may be cut short by :data:`ABANDON` (raising :class:`_Abandoned`). After
+    the first such block has run to its end (numba has compiled what it needs: a compile
+    is never cut short) the worker tells the panel, through ``conn``, that it may signal."""
     _abandonable[0] = True
     try:
         yield
     finally:
         _abandonable[0] = False
+    if not _announced[0] and ABANDON is not None:
+        _announced[0] = True
+        conn.send(("ready", None))
 
 
 def _compute(conn, lane, req, t0, params, env, k) -> None:
@@ -176,7 +182,7 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
                                 time.process_time() - c0)))
         if conn.poll():
             return
-        with _may_abandon():
+        with _may_abandon(conn):
             crit = critical_at(params, env, k)
         conn.send(("marker", Atlas(req, k, delay, crit, (), time.monotonic() - t0, time.process_time() - c0)))
         return
@@ -186,7 +192,7 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
             continue
         if conn.poll():
             return
-        with _may_abandon():
+        with _may_abandon(conn):
             crit = critical_at(params, env, kk)
         curve.append((kk, crit))
         conn.send(("curve", (req, tuple(curve))))
@@ -197,9 +203,8 @@ def _serve(conn, lane: str) -> None:
     panel's end of the pipe closes or sends None."""
     with contextlib.suppress(OSError):
         os.nice(NICE)  # the runner's real-time work goes first when the cores are busy
-    if ABANDON is not None:
+    if ABANDON is not None:  # the panel signals only once told (before, it would kill)
         signal.signal(ABANDON, _abandon)
-    conn.send(("ready", None))  # from now on the panel may signal (before, it would kill)
     while True:
         try:
             job = conn.recv()
@@ -230,7 +235,7 @@ class TransparencyWorker:
     is handed the request only when its marker has come back (or failed), so the two
     never compete for a core while the user waits for the marker; a marker or curve point
     in progress for an older request is abandoned then and there (:data:`ABANDON`, sent
-    once the lane has said it is ready for it)."""
+    once the lane has said it may be: after its first marker or point)."""
 
     def __init__(self):
         ctx = mp.get_context("spawn")  # a fresh interpreter: the server's threads are not forked
@@ -240,7 +245,7 @@ class TransparencyWorker:
         self.atlas: Atlas | None = None
         self._curve: tuple = (0, ())
         self._pending = None  # the newest request the curve lane has not been handed
-        self._ready = [False, False]  # a lane's process has its ABANDON handler
+        self._ready = [False, False]  # a lane's process may be sent ABANDON
         self.errors = 0
         self._lanes = []
         for lane in ("fast", "curve"):

@@ -101,9 +101,19 @@ def test_a_stale_computation_is_abandoned_and_nothing_else_is():
 
     from app import panel_transparency as pt
 
+    class Conn:  # what the block tells the panel at its first end
+        sent = []
+
+        def send(self, m):
+            self.sent.append(m)
+
+    pt._announced[0] = False
     old = signal.signal(pt.ABANDON, pt._abandon)
     try:
-        with pytest.raises(pt._Abandoned), pt._may_abandon():
+        with pt._may_abandon(Conn()):
+            pass
+        assert Conn.sent == [("ready", None)]
+        with pytest.raises(pt._Abandoned), pt._may_abandon(Conn()):
             os.kill(os.getpid(), pt.ABANDON)
             time.sleep(1.0)  # the handler raises at the next bytecode, long before this ends
         os.kill(os.getpid(), pt.ABANDON)  # outside: ignored
