@@ -269,7 +269,8 @@ class TransparencyWorker:
             self._send("curve", _HOLD)
             self._pending = job
             for (_, proc), ready in zip(self._lanes, self._ready, strict=True):
-                if ready and ABANDON is not None:  # what they compute for older requests is stale
+                # what they compute for older requests is stale (is_alive: never a reused pid)
+                if ready and ABANDON is not None and proc.is_alive():
                     with contextlib.suppress(OSError):
                         os.kill(proc.pid, ABANDON)
             return self._requests
@@ -294,6 +295,8 @@ class TransparencyWorker:
             try:
                 kind, value = conn.recv()
             except (EOFError, OSError, TypeError, ValueError):
+                with self._lock:  # the process is gone: its pid may be another's soon
+                    self._ready[("fast", "curve").index(lane)] = False
                 return
             with self._lock:
                 if kind == "ready":
