@@ -22,9 +22,11 @@ a viser server and the control panel, with a frame thread calling the panel's re
 For each phase: simulated seconds per wall second (from the runner's clock) and the
 lowest real-time factor the runner reported (its 2 s window), sampled every 100 ms.
 ``summary``: the latencies of every change over all rounds (median, 95th percentile,
-largest, how many over 1 s), the slowest phase's simulated seconds per wall second, the
-lowest real-time factor, and the 1-minute load average's range over the run (sampled
-with the real-time factor). viser's banner goes to stderr, so stdout is the figures only.
+largest, how many over 1 s), the worker's CPU, the slowest phase's simulated seconds per
+wall second and the lowest real-time factor; the same over the phases in which the
+runner kept real time (``real_time``); the 1-minute load average's range over the run
+(sampled with the real-time factor). viser's banner goes to stderr, so stdout is the
+figures only.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -46,43 +49,66 @@ from tools.measure_live import finish  # noqa: E402
 START, END = "<!-- transparency-live:start -->", "<!-- transparency-live:end -->"
 
 
+REAL_TIME = 0.99  # a phase "at real time": sim s per wall s and every rt factor sampled at least this
+
+
+def _stats(v: list, over: bool = True) -> dict:
+    """n, median, p95, max of ``v`` (None: never drawn within 30 s, left out of the figures
+    but counted over 1 s)."""
+    got = sorted(x for x in v if x is not None)
+    out = {"n": len(v), "median": statistics.median(got) if got else None,
+           "p95": got[min(len(got) - 1, round(0.95 * (len(got) - 1)))] if got else None,
+           "max": got[-1] if got else None}
+    if over:
+        out["over_1s"] = sum(1 for x in v if x is None or x > 1.0)
+    return out
+
+
+def _figures(phases: list[dict]) -> dict:
+    """The latencies, the worker's CPU, the slowest sim s per wall s and the lowest rt
+    factor over ``phases``."""
+    out = {key: _stats([x[key] for r in phases for x in (r["latencies_s"] or [])], not key.endswith("cpu_s"))
+           for key in ("bode_s", "marker_s", "bode_cpu_s", "marker_cpu_s")}
+    out["phases"] = len(phases)
+    out["sim_s_per_wall_s_min"] = min((r["sim_s_per_wall_s"] for r in phases), default=None)
+    out["min_rt_factor"] = min((r["min_rt_factor"] for r in phases if r["min_rt_factor"] is not None),
+                               default=None)
+    return out
+
+
 def summary(results: list[dict], loads: list[float]) -> dict:
-    """Over every phase of every round: the Bode and marker latencies (median, p95, max,
-    count, how many over 1 s; None, a change never drawn within 30 s, counts as over) and
-    the worker's CPU seconds for them, the slowest phase's sim s per wall s, the lowest
-    real-time factor, the load's range."""
-    out = {}
-    for key in ("bode_s", "marker_s", "bode_cpu_s", "marker_cpu_s"):
-        v = [x[key] for r in results for x in (r["latencies_s"] or [])]
-        got = sorted(x for x in v if x is not None)
-        out[key] = {"n": len(v), "median": statistics.median(got) if got else None,
-                    "p95": got[min(len(got) - 1, round(0.95 * (len(got) - 1)))] if got else None,
-                    "max": got[-1] if got else None,
-                    "over_1s": sum(1 for x in v if x is None or x > 1.0)}
-        if key.endswith("cpu_s"):
-            del out[key]["over_1s"]
-    out["sim_s_per_wall_s_min"] = min(r["sim_s_per_wall_s"] for r in results)
-    rt = [r["min_rt_factor"] for r in results if r["min_rt_factor"] is not None]
-    out["min_rt_factor"] = min(rt) if rt else None
+    """:func:`_figures` over every phase of every round, and (``real_time``) over the phases
+    in which the runner kept real time (both its figures >= REAL_TIME: when the machine is
+    so busy that the 10 kHz runner itself falls behind, nothing else keeps up either and
+    such a phase says nothing about the tab); the 1-minute load average's range."""
+    out = _figures(results)
+    out["real_time"] = _figures([r for r in results if r["sim_s_per_wall_s"] >= REAL_TIME
+                                 and (r["min_rt_factor"] or 0.0) >= REAL_TIME])
     out["load_average_1min_during"] = [min(loads), max(loads)] if loads else None
     return out
 
 
 def readme_block(runs: dict[str, dict]) -> str:
-    """README's table from saved ``--json`` outputs ({label: output})."""
-    ms = lambda x: f"{1e3 * x:.0f}"  # noqa: E731
-    L = [START, "", "| measured | changes of w2 | 1-min load average | Bode chart drawn, median / p95 / max "
-         "[ms] | marker drawn, median / p95 / max [ms] | marker over 1 s | worker CPU per marker [ms] | "
-         "sim s per wall s (slowest phase) | lowest rt factor |", "|---|---|---|---|---|---|---|---|---|"]
+    """README's table from saved ``--json`` outputs ({label: output}): for each, a row over
+    every phase and one over the phases at real time."""
+    def ms(x):
+        return "-" if x is None else f"{1e3 * x:.0f}"
+
+    L = [START, "", "| measured | phases | changes of w2 | Bode chart drawn, median / p95 / max [ms] | "
+         "marker drawn, median / p95 / max [ms] | marker over 1 s | worker CPU per marker [ms] | "
+         "sim s per wall s (slowest phase) | lowest rt factor | 1-min load average |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
     for label, d in runs.items():
         s = d["summary"]
-        b, m = s["bode_s"], s["marker_s"]
         lo, hi = s["load_average_1min_during"]
-        cpu = s.get("marker_cpu_s", {}).get("median")
-        L.append(f"| {label} | {m['n']} | {lo:.1f}-{hi:.1f} | {ms(b['median'])} / {ms(b['p95'])} / "
-                 f"{ms(b['max'])} | {ms(m['median'])} / {ms(m['p95'])} / {ms(m['max'])} | {m['over_1s']} | "
-                 f"{ms(cpu) if cpu is not None else '-'} | {s['sim_s_per_wall_s_min']:.3f} | "
-                 f"{s['min_rt_factor']:.2f} |")
+        for which, f in (("all", s), (f"at real time (>= {REAL_TIME})", s["real_time"])):
+            b, m = f["bode_s"], f["marker_s"]
+            sim, rt = f["sim_s_per_wall_s_min"], f["min_rt_factor"]
+            L.append(f"| {label} | {which}: {f['phases']} | {m['n']} | {ms(b['median'])} / {ms(b['p95'])} / "
+                     f"{ms(b['max'])} | {ms(m['median'])} / {ms(m['p95'])} / {ms(m['max'])} | "
+                     f"{m['over_1s']} | {ms(f['marker_cpu_s']['median'])} | "
+                     f"{'-' if sim is None else f'{sim:.3f}'} | {'-' if rt is None else f'{rt:.2f}'} | "
+                     f"{lo:.1f}-{hi:.1f} |")
     L += ["", END]
     return "\n".join(L)
 
@@ -168,9 +194,12 @@ def measure(rounds: int) -> dict:
         while time.monotonic() - t0 < 30 and (out["bode_s"] is None or out["marker_s"] is None):
             b, at = tab._drawn_bode, tab._drawn_atlas
             if out["bode_s"] is None and b is not None and b.request >= req:
-                out.update(bode_s=round(time.monotonic() - t0, 3), bode_cpu_s=round(b.cpu_s, 3))
+                # (getattr: NaN for a worker from before it reported its CPU, to compare with)
+                out.update(bode_s=round(time.monotonic() - t0, 3),
+                           bode_cpu_s=round(getattr(b, "cpu_s", math.nan), 3))
             if out["marker_s"] is None and at is not None and at.request >= req:
-                out.update(marker_s=round(time.monotonic() - t0, 3), marker_cpu_s=round(at.marker_cpu_s, 3))
+                out.update(marker_s=round(time.monotonic() - t0, 3),
+                           marker_cpu_s=round(getattr(at, "marker_cpu_s", math.nan), 3))
             time.sleep(0.005)
         return out
 
