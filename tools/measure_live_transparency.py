@@ -15,7 +15,8 @@ a viser server and the control panel, with a frame thread calling the panel's re
 - ``idle``: 4 s with no change (the reference real-time factor);
 - ``steps``: w2 set to a new value every 2 s (3 changes): seconds from the command to
   the Bode chart drawn, and to the atlas marker drawn, and the CPU seconds the worker
-  spent on each (the marker's including the Bode chart's);
+  spent on each (the marker's including the Bode chart's); and to the whole atlas curve
+  drawn (``curve_s``; None if not within the 2 s);
 - ``drag``: w2 moved every 50 ms for 1 s (what a slider drag sends), then let go:
   seconds from the last move to its Bode chart and marker drawn.
 
@@ -69,6 +70,8 @@ def _figures(phases: list[dict]) -> dict:
     factor over ``phases``."""
     out = {key: _stats([x[key] for r in phases for x in (r["latencies_s"] or [])], not key.endswith("cpu_s"))
            for key in ("bode_s", "marker_s", "bode_cpu_s", "marker_cpu_s")}
+    curve = [x["curve_s"] for r in phases for x in (r["latencies_s"] or []) if "curve_s" in x]
+    out["curve_s"] = {**_stats(curve, over=False), "not_within_2s": sum(1 for x in curve if x is None)}
     out["phases"] = len(phases)
     out["sim_s_per_wall_s_min"] = min((r["sim_s_per_wall_s"] for r in phases), default=None)
     out["min_rt_factor"] = min((r["min_rt_factor"] for r in phases if r["min_rt_factor"] is not None),
@@ -88,11 +91,12 @@ def summary(results: list[dict], loads: list[float]) -> dict:
     return out
 
 
-def readme_block(runs: dict[str, dict]) -> str:
+def readme_block(runs: dict[str, dict], sources: list[str] = ()) -> str:
     """README's table from saved ``--json`` outputs ({label: output}): for each, a row over
-    every phase and one over the phases at real time."""
+    every phase and one over the phases at real time; ``sources`` (the LABEL=JSON
+    arguments) are named in a comment, the command that rewrites it."""
     def ms(x):
-        return "-" if x is None else f"{1e3 * x:.0f}"
+        return "-" if x is None or math.isnan(x) else f"{1e3 * x:.0f}"
 
     L = [START, "", "| measured | phases | changes of w2 | Bode chart drawn, median / p95 / max [ms] | "
          "marker drawn, median / p95 / max [ms] | marker over 1 s | worker CPU per marker [ms] | "
@@ -109,15 +113,22 @@ def readme_block(runs: dict[str, dict]) -> str:
                      f"{m['over_1s']} | {ms(f['marker_cpu_s']['median'])} | "
                      f"{'-' if sim is None else f'{sim:.3f}'} | {'-' if rt is None else f'{rt:.2f}'} | "
                      f"{lo:.1f}-{hi:.1f} |")
+    if sources:
+        L += ["", "<!-- written by: python tools/measure_live_transparency.py --readme README.md "
+              + " ".join(f'"{x}"' for x in sources) + " -->"]
     L += ["", END]
     return "\n".join(L)
 
 
-def write_readme(readme: str, runs: dict[str, dict]) -> None:
-    """Rewrite the block between START and END in ``readme``."""
+def write_readme(readme: str, sources: list[str]) -> None:
+    """Rewrite the block between START and END in ``readme`` from LABEL=JSON ``sources``."""
+    runs = {}
+    for lab, path in (x.split("=", 1) for x in sources):
+        with open(path) as f:
+            runs[lab] = json.load(f)
     text = open(readme).read()
     i, j = text.index(START), text.index(END) + len(END)
-    open(readme, "w").write(text[:i] + readme_block(runs) + text[j:])
+    open(readme, "w").write(text[:i] + readme_block(runs, sources) + text[j:])
 
 
 def commit() -> str:
@@ -137,11 +148,7 @@ def main() -> int:
                     help="measure nothing: rewrite README's block from saved --json outputs")
     a = ap.parse_args()
     if a.readme:
-        runs = {}
-        for lab, path in (x.split("=", 1) for x in a.readme[1:]):
-            with open(path) as f:
-                runs[lab] = json.load(f)
-        write_readme(a.readme[0], runs)
+        write_readme(a.readme[0], a.readme[1:])
         return 0
     out = {"commit": commit(), "load_average_before": os.getloadavg(), "cpus": os.cpu_count()}
     with contextlib.redirect_stdout(sys.stderr):  # viser's banner and notices
@@ -155,6 +162,7 @@ def measure(rounds: int) -> dict:
 
     from app.launch import free_port
     from app.panel import Panel
+    from app.panel_transparency import ATLAS_STIFFNESSES
     from app.runner import Runner
     from app.server import warm_up
 
@@ -221,8 +229,15 @@ def measure(rounds: int) -> dict:
             t_cmd = time.monotonic()
             r0 = tab.worker._requests
             runner.set_params(w2=next(w2s))
-            out.append(drawn_after(r0 + 1, t_cmd))
-            time.sleep(max(0.0, 2.0 - (time.monotonic() - t_cmd)))
+            got = drawn_after(r0 + 1, t_cmd)
+            got["curve_s"] = None  # the whole curve drawn before the next change, or None
+            while time.monotonic() - t_cmd < 2.0:
+                at = tab._drawn_atlas
+                if (got["curve_s"] is None and at is not None and at.request > r0
+                        and len(at.curve) == len(ATLAS_STIFFNESSES)):
+                    got["curve_s"] = round(time.monotonic() - t_cmd, 3)
+                time.sleep(0.005)
+            out.append(got)
         return out
 
     def drag():
