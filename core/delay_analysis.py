@@ -38,8 +38,9 @@ unstable, then bisected to one period.
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -89,7 +90,10 @@ class BrokenLoop:
     A, B, C, D: the blocks; packets ordered (master -> slave: x, v, f, aux; slave ->
     master: the same), so r = s closes the delay-free loop and r[k] = s[k - d] the loop
     with d periods of delay each way. fields: the memory, by name. converged: Newton
-    found the equilibrium (residual below ``tol``); residual: max |F(x) - x| / (1 + |x|)."""
+    found the equilibrium (residual below ``tol``); residual: max |F(x) - x| / (1 + |x|).
+
+    G on a root count's base circle (:meth:`circle_gain`) is kept, keyed by the matrices'
+    bytes, so that the counts at several delays of one loop solve it once."""
 
     A: np.ndarray
     B: np.ndarray
@@ -100,6 +104,7 @@ class BrokenLoop:
     converged: bool
     residual: float
     state: np.ndarray
+    _circles: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def gain(self, theta) -> np.ndarray:
         """G(exp(j theta)) = C (zI - A)^-1 B + D for an array of theta: shape
@@ -113,12 +118,30 @@ class BrokenLoop:
         z = np.atleast_1d(np.asarray(z, complex))
         n = self.A.shape[0]
         out = np.empty((len(z), self.C.shape[0], self.B.shape[1]), complex)
+        diag = np.arange(n)
         for i0 in range(0, len(z), 2048):
             zz = z[i0:i0 + 2048]
-            M = zz[:, None, None] * np.eye(n)[None] - self.A[None]
+            M = np.empty((len(zz), n, n), complex)
+            M[:] = -self.A
+            M[:, diag, diag] += zz[:, None]  # zI - A, the numbers of zz * I - A without its n^2 products
             X = np.linalg.solve(M, np.broadcast_to(self.B, (len(zz),) + self.B.shape))
             out[i0:i0 + 2048] = self.C[None] @ X + self.D
         return out
+
+    def circle_gain(self, theta, rho: float) -> tuple[np.ndarray, np.ndarray]:
+        """(z, G(z)) at z = rho exp(j theta): the numbers ``gain_z`` gives for that z,
+        computed once per (theta, rho, matrices) and kept (the last four)."""
+        theta = np.asarray(theta, float)
+        h = hashlib.blake2b(digest_size=16)
+        for a in (self.A, self.B, self.C, self.D, theta):
+            h.update(np.ascontiguousarray(a).tobytes())
+        key = (h.digest(), float(rho))
+        if key not in self._circles:
+            if len(self._circles) >= 4:
+                self._circles.clear()
+            z = rho * np.exp(1j * theta)
+            self._circles[key] = (z, self.gain_z(z))
+        return self._circles[key]
 
 
 def _io_indices(sim: Simulation):
@@ -197,17 +220,23 @@ def unstable_roots(loop: BrokenLoop, d: int, max_points: int = 2 ** 20,
     eigenvalues beyond rho give P - W (a root between 1 and rho grows by less than 1e-10
     per period). The circle is sampled on a grid refined wherever the phase of f steps
     by more than pi/4; ``reliable`` is False if that needed more than max_points or f
-    vanished on it."""
+    vanished on it. The base grid's lower half is the upper half mirrored (a real loop
+    has f(conj z) = conj f(z)), its G solved once per loop for every d."""
     lam = np.linalg.eigvals(loop.A)
     P_ol = int(np.sum(np.abs(lam) > rho))
     eye = np.eye(loop.B.shape[1])
 
+    def det(z, G):
+        return np.linalg.det(eye[None] - (z ** -d)[:, None, None] * G)
+
     def f(th):
         z = rho * np.exp(1j * th)
-        return np.linalg.det(eye[None] - (z ** -d)[:, None, None] * loop.gain_z(z))
+        return det(z, loop.gain_z(z))
 
-    theta = np.linspace(-math.pi, math.pi, max(4096, 16 * (d + 1)) + 1)
-    vals = f(theta)
+    n = max(4096, 16 * (d + 1))  # even: theta[n // 2] is 0
+    theta = np.linspace(-math.pi, math.pi, n + 1)
+    upper = det(*loop.circle_gain(theta[n // 2:], rho))
+    vals = np.concatenate([np.conj(upper[:0:-1]), upper])
     while True:
         step = np.angle(vals[1:] / vals[:-1])
         bad = np.nonzero(np.abs(step) > math.pi / 4)[0]
@@ -266,6 +295,8 @@ def _crossings(loop: BrokenLoop, n_grid: int):
             glo = g[i, k]
             for _ in range(60):
                 mid = 0.5 * (lo + hi)
+                if mid == lo or mid == hi:  # one ulp apart: the steps left would change nothing
+                    break
                 gm = abs(sorted_eigs(np.array([mid]))[0, k]) - 1.0
                 if np.sign(gm) == np.sign(glo):
                     lo, glo = mid, gm
