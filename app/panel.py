@@ -80,6 +80,16 @@ HAND = (
     FieldSpec("hand_force_limit_N", "hand force limit", "N", lambda p: p.operator.hand_force_limit_N,
               bounds=(1, 500)),
 )
+def saturation_note(state, params) -> str:
+    """A status line when a motor's command sits at its force limit (the hand can push
+    harder than the 10 N motors can answer: the slave then stops pressing harder and the
+    master runs ahead of it), else ""."""
+    at = [f"{side} {p.force_limit_N:g} N" for side, u, p in (("master", state["u_m"], params.master),
+                                                               ("slave", state["u_s"], params.slave))
+          if abs(u) >= p.force_limit_N * (1.0 - 1e-9)]
+    return f"  \n**motor at its force limit:** {', '.join(at)}" if at else ""
+
+
 def _wall_hint() -> str:
     """Where PD settles faster or slower on the wall, from docs/results/results.json."""
     try:
@@ -414,6 +424,7 @@ class Panel:
         v = self.runner.view
         st = v.stats
         fault = f"  \n**fault:** {v.fault}" if v.fault else ""
+        fault += saturation_note(v.state, v.params)
         nail = f", nail {1e3 * v.nail_depth:.2f} mm" if v.scenario.environment == "nail" else ""
         twin = ""
         if v.twin_state is not None:

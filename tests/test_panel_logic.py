@@ -197,3 +197,14 @@ def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swing
     assert k <= 10, (k, depth)
     k0, depth0 = strikes_home(core.operators.SOFT_HAND, most=10)
     assert k0 > 10 and depth0 < 5e-3, (k0, depth0)
+
+
+def test_the_status_says_when_a_motor_sits_at_its_force_limit():
+    """The default hand pressing the spring scenario's 20 mm asks more than the 10 N
+    motors give: the status names both; the soft hand's 3 N press names neither."""
+    notes = []
+    for kw in ({}, core.operators.SOFT_HAND):
+        sim = core.Simulation(core.SimParams().replace(**kw), "spring")
+        sim.step(20_000)
+        notes.append(panel.saturation_note(sim.state, sim.params))
+    assert notes[0] == "  \n**motor at its force limit:** master 10 N, slave 10 N" and notes[1] == ""
