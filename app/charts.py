@@ -158,10 +158,8 @@ class LiveCharts:
                                                 CHART_CHANNELS, TWIN_CHANNELS if twin else None)
         self._mark = mark
         if fresh or self._envs_T != T:
-            n = max(1, int(round(window / T)))
-            k = max(1, n // COLUMNS)
-            self._envs = {s.key: RollingEnvelope(len(s.series) + (1 if twin and s.twin_label else 0) + 1,
-                                                 k, n // k) for s in SPECS}
+            self._envs = {s.key: RollingEnvelope.over(len(s.series) + (1 if twin and s.twin_label else 0) + 1,
+                                                      window, T, COLUMNS) for s in SPECS}
             self._envs_T = T
         if data.shape[1]:
             t = data[CH["t"]]
@@ -184,11 +182,7 @@ class LiveCharts:
             mode = mode_series(t, v)
             i0 = int(round(t[0] / T))  # the control step: columns at fixed steps
             for key, ys in rows.items():
-                block = np.empty((len(ys) + 1, t.shape[0]))
-                for i, y in enumerate(ys):
-                    block[i] = y
-                block[-1] = mode
-                self._envs[key].add(i0, t, block)
+                self._envs[key].add(i0, t, np.vstack([*ys, mode]))
         for spec in SPECS:
             xd, yd = self._envs[spec.key].view()
             if xd.shape[0] < 2:

@@ -122,9 +122,7 @@ class ChannelFolder:
                                                CHART_CHANNELS)
         self._mark = mark
         if fresh or self._env is None or self._env_T != T:
-            n = int(round(WINDOW_S / T))
-            k = max(1, n // COLUMNS)
-            self._env, self._env_T = RollingEnvelope(1, k, n // k), T
+            self._env, self._env_T = RollingEnvelope.over(1, WINDOW_S, T, COLUMNS), T
         if data.shape[1]:
             self._env.add(int(round(data[0, 0] / T)), data[0], data[1:2])
         xd, yd = self._env.view()

@@ -72,6 +72,15 @@ def strikes(t: np.ndarray, f_env: np.ndarray, depth: np.ndarray) -> dict:
     return {"onsets": onsets, "scores": scores, "last": last}
 
 
+def _live_and_replay(gui, x_label: str, title: str, x_scale):
+    """A chart of two runs over ``x_label``: the live one and its replay."""
+    return gui.add_uplot(tuple(np.zeros(2) for _ in range(3)),
+                         (uplot.Series(label=x_label),
+                          uplot.Series(label="live", stroke="#f39c12", width=1.5),
+                          uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
+                         title=title, scales={"x": x_scale}, aspect=2.0)
+
+
 class ReplayFolder:
     """The button, the comparison chart and its figures; see the module docstring."""
 
@@ -82,20 +91,11 @@ class ReplayFolder:
             gui.add_markdown("Your last 10 s of hand input, replayed through the other force-control mode.")
             self.button = gui.add_button("Replay last 10 s in the other mode")
             self.summary = gui.add_markdown("")
-            self.chart = gui.add_uplot(
-                tuple(np.zeros(2) for _ in range(3)),
-                (uplot.Series(label="t - end [s]"),
-                 uplot.Series(label="live", stroke="#f39c12", width=1.5),
-                 uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
-                title="Slave reaction force f_s [N]: live vs replay",
-                scales={"x": uplot.Scale(time=False)}, aspect=2.0)
-            self.impact = gui.add_uplot(
-                tuple(np.zeros(2) for _ in range(3)),
-                (uplot.Series(label="t - onset [s]"),
-                 uplot.Series(label="live", stroke="#f39c12", width=1.5),
-                 uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
-                title="Last strike, each on its own onset: true contact force f_env [N]",
-                scales={"x": uplot.Scale(time=False, range=(-BEFORE_S, AFTER_S))}, aspect=2.0)
+            self.chart = _live_and_replay(gui, "t - end [s]", "Slave reaction force f_s [N]: live vs replay",
+                                          uplot.Scale(time=False))
+            self.impact = _live_and_replay(gui, "t - onset [s]",
+                                           "Last strike, each on its own onset: true contact force f_env [N]",
+                                           uplot.Scale(time=False, range=(-BEFORE_S, AFTER_S)))
         self._busy = threading.Lock()
         self.last: dict | None = None  # the latest comparison (for tests and the curious)
 

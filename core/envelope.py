@@ -106,6 +106,15 @@ class RollingEnvelope:
         self._fill = 0  # samples in the column filling
         self.next = None  # the sample number add() continues from (None: nothing yet)
 
+    @classmethod
+    def over(cls, rows: int, seconds: float, T: float, columns: int) -> RollingEnvelope:
+        """An envelope of ``rows`` series sampled every ``T`` seconds that keeps the last
+        ``seconds`` in about ``columns`` columns (at most 2 x ``columns`` when ``seconds``
+        holds fewer than 2 x ``columns`` samples, one a column)."""
+        n = max(1, int(round(seconds / T)))
+        k = max(1, n // columns)
+        return cls(rows, k, max(1, n // k))
+
     def add(self, i0: int, x, ys) -> None:
         """Samples ``i0``, ``i0 + 1``, ... (``x``: (n,), ``ys``: (rows, n)). A block that does
         not continue the previous one (``i0 != self.next``) starts the envelope over, from

@@ -62,11 +62,6 @@ class Result:
         """From a channels x samples array (rows in CHANNELS order)."""
         return cls(*(data[i] for i in range(N_CHANNELS)), **meta)
 
-    @classmethod
-    def from_samples(cls, samples: np.ndarray, **meta) -> Result:
-        """From a structured array of core.records.SAMPLE (each channel copied out)."""
-        return cls(*(np.ascontiguousarray(samples[c]) for c in CHANNELS), **meta)
-
     def array(self) -> np.ndarray:
         """Channels stacked as rows, in CHANNELS order."""
         return np.vstack([getattr(self, c) for c in CHANNELS])

@@ -91,3 +91,12 @@ def test_a_rolling_envelope_starts_over_when_a_block_does_not_continue():
     assert xd.tolist() == [500.0, 509.0, 510.0, 519.0] and np.all(yd == -1.0)
     with pytest.raises(ValueError, match="k=0"):
         RollingEnvelope(1, 0, 5)
+
+
+def test_an_envelope_over_a_window_keeps_the_window_in_about_the_columns_asked():
+    from core.envelope import RollingEnvelope
+
+    e = RollingEnvelope.over(1, 4.0, 1e-4, 250)  # the live charts at 1x
+    assert (e.k, e.columns) == (160, 250) and e.k * e.columns == 40_000
+    e = RollingEnvelope.over(1, 0.04, 1e-4, 250)  # at 0.01x: fewer samples than columns x 2
+    assert (e.k, e.columns) == (1, 400)
