@@ -420,8 +420,13 @@ def agreement_words(a: dict) -> str:
 
 def section_drag(R) -> list[str]:
     """The drags' figures."""
+    from core.operators import SOFT_HAND as hand
+
     dr = R["drag"]
-    L = ["## Mouse-like drags", "", "| | P | PD |", "|---|---|---|"]
+    L = ["## Mouse-like drags", "", f"The drags use the soft hand ({hand['hand_stiffness_Npm']:g} N/m, "
+         f"{hand['hand_damping_Nspm']:g} N s/m, limited to {hand['hand_force_limit_N']:g} N; the live "
+         "app's default hand is firmer, see core.params.OperatorParams).", "",
+         "| | P | PD |", "|---|---|---|"]
     for key in dr["free_P"]:
         L.append(f"| free drag: {key} | {fmt(dr['free_P'][key])} | {fmt(dr['free_PD'][key])} |")
     for key in dr["wall_P"]:
