@@ -18,6 +18,7 @@ and the force error, each on one unit, against time before now.
 
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 
@@ -96,8 +97,9 @@ class LiveCharts:
     """The live charts in one GUI container (a tab); ``update()`` redraws them from the
     runner's recording (a copy through the command path)."""
 
-    def __init__(self, gui, container, runner):
+    def __init__(self, gui, container, runner, atomic=contextlib.nullcontext):
         self.gui, self.container, self.runner = gui, container, runner
+        self._atomic = atomic  # the server's: the charts' messages wake viser's loop once
         self.handles: dict = {}
         self._ranges: dict[str, tuple[float, float]] = {}
         self._built: tuple | None = None
@@ -183,16 +185,22 @@ class LiveCharts:
             i0 = int(round(t[0] / T))  # the control step: columns at fixed steps
             for key, ys in rows.items():
                 self._envs[key].add(i0, t, np.vstack([*ys, mode]))
+        drawn = []
         for spec in SPECS:
             xd, yd = self._envs[spec.key].view()
             if xd.shape[0] < 2:
                 continue
             data_rows = yd[:-1]
             finite = data_rows[np.isfinite(data_rows)]  # the envelope keeps every extreme
-            if finite.size:
-                self._set_range(spec.key, y_range(float(finite.min()), float(finite.max()), spec.min_span,
-                                                  self._ranges.get(spec.key)))
-            self.handles[spec.key].data = (xd - xd[-1], *yd)
+            drawn.append((spec, xd, yd, finite))
+        # only the sending in one block: while a block is open viser sends nothing at all,
+        # so a long one (a whole frame, measured) starved the page of every message
+        with self._atomic():
+            for spec, xd, yd, finite in drawn:
+                if finite.size:
+                    self._set_range(spec.key, y_range(float(finite.min()), float(finite.max()),
+                                                      spec.min_span, self._ranges.get(spec.key)))
+                self.handles[spec.key].data = (xd - xd[-1], *yd)
 
 
 def mode_series(t: np.ndarray, v) -> np.ndarray:

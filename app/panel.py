@@ -252,7 +252,7 @@ class Panel:
             self.chart_note = gui.add_markdown("", order=95)
             self.reset_zoom = gui.add_button("Reset chart zoom", order=96,
                                              hint="or double-click a chart")
-        self.live = LiveCharts(gui, self._chart_tab, runner)
+        self.live = LiveCharts(gui, self._chart_tab, runner, atomic=server.atomic)
         self.chart_panel.dock_left()
         self.chart_panel.set_width(CHART_PANEL_PX)
         self._wire()

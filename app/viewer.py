@@ -271,13 +271,10 @@ class Viewer:
         impact = float(np.max(fe)) if onset else 0.0
         if not all(np.isfinite(v) for v in s.values()):
             return  # never draw a non-finite state (the guard resets the run)
-        # one wake-up of viser's event loop for the frame's messages, not one each (a
-        # socket write apiece: measured, half the live charts' cost)
-        with self.server.atomic():
-            self.scene.update(s, time.monotonic(), impact, twin, params, operator=v.operator,
-                              robot_x=v.robot_x, twin_mode="P" if v.force_control == "PD" else "PD")
-            self.panel.sync()
-            self.panel.update_charts(new[I_T], new[I_FENV])
+        self.scene.update(s, time.monotonic(), impact, twin, params, operator=v.operator,
+                          robot_x=v.robot_x, twin_mode="P" if v.force_control == "PD" else "PD")
+        self.panel.sync()
+        self.panel.update_charts(new[I_T], new[I_FENV])
         if fault and fault != self._fault_seen:
             for c in self.server.get_clients().values():
                 c.add_notification("Divergence guard", fault, color="yellow", auto_close_seconds=8.0)
