@@ -84,6 +84,10 @@ ACCELERATION, POSITION_POSITION, FORCE_POSITION, FOUR_CHANNEL = range(len(ARCHIT
 # force that depends on it (the slave servo's). force-position returns a sensed force the
 # velocity command does not move: its waves would reflect at both ends without loss.
 WAVE_ARCHITECTURES = ("position-position",)
+# TDPA's observer sits at the motors (core.passivity): force-position's master only shows
+# the slave's force, zero in free motion, so no energy enters there that a passive
+# controller could let the slave's servo spend, and the slave could never be moved
+TDPA_ARCHITECTURES = tuple(a for a in ARCHITECTURES if a != "force-position")
 # four-channel: the acceleration estimate's cut-off is g_a = this / (m_n (1 + kappa)) (see
 # the module docstring): 30 rad/s for the 0.3 kg devices unscaled
 ACCEL_DAMPING_NSPM = 18.0

@@ -165,6 +165,7 @@ def prepare_link(s, params, old=None) -> None:
     oc = None if old is None else old.channel
     if oc is not None and ch.passivity == "tdpa" and oc.passivity != "tdpa":
         lk.e_in_m = lk.e_out_m = lk.e_in_s = lk.e_out_s = lk.e_pend_m = lk.e_pend_s = 0.0
+        lk.e_pc_m = lk.e_pc_s = 0.0
         for d in (lk.m2s, lk.s2m):
             d.ring[:, E] = 0.0
             d.rx_e = 0.0

@@ -9,12 +9,12 @@ no Python object, so it runs without the GIL. One control period, at t_k = k T:
 1. sensors: encoder reading and pseudo-derivative velocity of each plant;
 2. DOB and RFOB (eqs. 5-9) with the motor force applied over the last period;
 3. yank: alpha-beta-gamma filter (eqs. 34-39) or the Euler + low-pass baseline;
-4. the link (:func:`bilateral`): the ports' energies (core.passivity), each side's
-   packet through the channel (core.channel), each side's command from its own signals
-   and the other side's delayed ones (core.architectures; the paper's eqs. 31-33 by
-   default), the passivity controller; then the motor forces (eq. 8: m_n a_des +
-   f_dis_hat on an acceleration-controlled side), saturated; the operator (its hand
-   target, or the operator robot's own loops);
+4. the link (:func:`bilateral`): each side's packet through the channel
+   (core.channel), each side's command from its own signals and the other side's
+   delayed ones (core.architectures; the paper's eqs. 31-33 by default), the motor
+   forces (eq. 8: m_n a_des + f_dis_hat on an acceleration-controlled side),
+   saturated; the passivity observer at each motor port and its controller
+   (core.passivity); the operator (its hand target, or the operator robot's own loops);
 5. physics: ``substeps`` semi-implicit Euler sub-steps with those forces held;
 6. the divergence guard (core.guard): a runaway state stops the call there.
 
@@ -46,8 +46,8 @@ from .filters import EULER_LP, yank_step
 from .guard import NONE, plant_fault
 from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
-from .passivity import TDPA, WAVE, device_energy, limit, port_energy, wave_master, wave_slave
-from .plant import acceleration, actuate, motor_force, sense
+from .passivity import TDPA, WAVE, damper, observer, port_energy, wave_master, wave_slave
+from .plant import acceleration, actuate, device_force, motor_force, sense
 
 
 @njit(cache=True, inline="always")
@@ -61,7 +61,8 @@ def _estimate(ps, pp, p, a_v, inv_T):
 @njit(cache=True, inline="always")
 def bilateral(s, p, T, inv_T):
     """Step 4 of the period: the link between the sides. Returns the motor force commands
-    (u_m, u_s) before saturation and leaves the passivity observers in s.link.po_m, po_s.
+    (u_m, u_s), saturated and passed through the passivity controller when it is on
+    (:func:`port_passivity`), and leaves the passivity observers in s.link.po_m, po_s.
 
     Each side computes in its own frame from its own signals and what it holds of the
     other's (``rx_*``, scaled by the derived x_/f_/e_ factors, 1 without scaling)."""
@@ -70,25 +71,16 @@ def bilateral(s, p, T, inv_T):
     arch = ch.architecture
     pas = ch.passivity
     wave = pas == WAVE
-    # the ports' energies: the passivity observer runs in every mode
-    h_m = device_energy(m.v_est, m.x_enc, p.master)
-    h_s = device_energy(sl.v_est, sl.x_enc, p.slave)
-    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m,
-                                                     -T * m.f * m.v_est - (h_m - lk.h_m))
-    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s,
-                                                     -T * sl.f * sl.v_est - (h_s - lk.h_s))
-    lk.h_m, lk.h_s = h_m, h_s
     if d.direct:
         # no delay, jitter, loss or scaling: each side reads the other's signals as they
         # are (core.channel.prepare_link fills the receivers when that changes)
-        lk.po_m = lk.e_in_s - lk.e_out_m
-        lk.po_s = lk.e_in_m - lk.e_out_s
-        if arch == ACCELERATION and pas != TDPA:
+        if arch == ACCELERATION:
             # eqs. (18)-(19), (31)-(33) on the shared errors: the kernel before the channel
             a_m, a_s = desired_accelerations(m.x_enc - sl.x_enc, m.v_est - sl.v_est, m.f + sl.f,
                                              m.yank + sl.yank, c.y1, c.w1, c.y2, d.w2,
                                              d.sigma1, d.sigma2, d.sigma3)
-            return p.master.mass_n_kg * a_m + m.f_dis, p.slave.mass_n_kg * a_s + sl.f_dis
+            return port_passivity(s, p, T, p.master.mass_n_kg * a_m + m.f_dis,
+                             p.slave.mass_n_kg * a_s + sl.f_dis, lk.e_in_s, lk.e_in_m)
         x_s, v_s, f_s, y_s = sl.x_enc, sl.v_est, sl.f, sl.yank
         x_m, v_m, f_m, y_m = m.x_enc, m.v_est, m.f, m.yank
         w_s, w_m = lk.wave_s, lk.wave_m
@@ -100,8 +92,6 @@ def bilateral(s, p, T, inv_T):
         transfer(lk.s2m, lk, k, d.delay_steps, d.jitter_steps, ch.loss, d.ideal,
                  sl.x_enc, sl.v_est, sl.f, lk.wave_s if wave else sl.yank, lk.e_in_s)
         rm, rs = lk.s2m, lk.m2s  # what the master holds of the slave, and the slave of the master
-        lk.po_m = d.e_s2m * rm.rx_e - lk.e_out_m
-        lk.po_s = d.e_m2s * rs.rx_e - lk.e_out_s
         # the other side's signals in this side's frame
         x_s, v_s = d.x_s2m * rm.rx_x, d.x_s2m * rm.rx_v
         f_s, y_s = d.f_s2m * rm.rx_f, d.f_s2m * rm.rx_aux
@@ -143,17 +133,36 @@ def bilateral(s, p, T, inv_T):
     else:  # position-position
         c_m = -d.pp_m * position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m)
         c_s = d.pp_s * position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
-    if pas == TDPA:
-        stop_m = -mn_m * m.v_est * inv_T
-        if not dob_m:
-            stop_m += m.f + p.master.viscous_n_Nspm * m.v_est
-        stop_s = -mn_s * sl.v_est * inv_T
-        if not dob_s:
-            stop_s += sl.f + p.slave.viscous_n_Nspm * sl.v_est
-        c_m = limit(c_m, stop_m, m.f, lk.po_m)
-        c_s = limit(c_s, stop_s, sl.f, lk.po_s)
     u_m = c_m + m.f_dis if dob_m else c_m
     u_s = c_s + sl.f_dis if dob_s else c_s
+    if d.direct:
+        return port_passivity(s, p, T, u_m, u_s, lk.e_in_s, lk.e_in_m)
+    return port_passivity(s, p, T, u_m, u_s, d.e_s2m * lk.s2m.rx_e, d.e_m2s * lk.m2s.rx_e)
+
+
+@njit(cache=True, inline="always")
+def port_passivity(s, p, T, u_m, u_s, e_in_s_rx, e_in_m_rx):
+    """The end of step 4: the motor commands (u_m, u_s) [N] saturated, the passivity
+    observer at each motor port (core.passivity: every mode, for the chart) and, with
+    TDPA, its controller. ``e_in_s_rx``, ``e_in_m_rx``: the other side's input energy
+    as this side holds it [J] (in this side's frame)."""
+    m, sl, lk = s.master, s.slave, s.link
+    lim_m, lim_s = p.master.force_limit_N, p.slave.force_limit_N
+    u_m = min(max(u_m, -lim_m), lim_m)
+    u_s = min(max(u_s, -lim_s), lim_s)
+    dE_m = -T * (u_m - device_force(m.v_est, p.master)) * m.v_est
+    dE_s = -T * (u_s - device_force(sl.v_est, p.slave)) * sl.v_est
+    lk.e_in_m, lk.e_out_m, lk.e_pend_m = port_energy(lk.e_in_m, lk.e_out_m, lk.e_pend_m, dE_m)
+    lk.e_in_s, lk.e_out_s, lk.e_pend_s = port_energy(lk.e_in_s, lk.e_out_s, lk.e_pend_s, dE_s)
+    lk.po_m = observer(e_in_s_rx, lk.e_out_m, lk.e_pend_m, lk.e_pc_m)
+    lk.po_s = observer(e_in_m_rx, lk.e_out_s, lk.e_pend_s, lk.e_pc_s)
+    if p.channel.passivity == TDPA:
+        u_m, e = damper(u_m, m.v_est, lk.po_m, T, lim_m)
+        lk.e_pc_m += e
+        lk.po_m += e
+        u_s, e = damper(u_s, sl.v_est, lk.po_s, T, lim_s)
+        lk.e_pc_s += e
+        lk.po_s += e
     return u_m, u_s
 
 

@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
-from .architectures import ARCHITECTURES, WAVE_ARCHITECTURES
+from .architectures import ARCHITECTURES, TDPA_ARCHITECTURES, WAVE_ARCHITECTURES
 from .channel import CAPACITY_STEPS
 from .controller import FORCE_CONTROL_MODES, scaled_sigmas
 from .filters import YANK_SOURCES, check_alpha_beta_gamma
@@ -319,8 +319,9 @@ class ChannelParams(_Rules):
     seed: of the jitter and loss draws, applied at the next reset (runs repeat exactly).
     architecture: "acceleration" (the paper, eqs. 31-33), "position-position",
     "force-position", "four-channel" (Lawrence 1993); see core.architectures.
-    passivity: "off", "tdpa" (passivity observer and variable damper) or "wave" (wave
-    variables, for position-position only, see core.passivity); wave_impedance: the wave
+    passivity: "off", "tdpa" (passivity observer and variable damper at the motors, for
+    every architecture but force-position) or "wave" (wave variables, for
+    position-position only), see core.passivity; wave_impedance: the wave
     impedance b [N s/m] (20: the hand's damping, between the devices' 1 N s/m and the
     slave servo's 30 N s/m).
     position_scale, force_scale: the slave follows position_scale x_m; the operator feels
@@ -350,6 +351,11 @@ class ChannelParams(_Rules):
         sd = self.seed
         if isinstance(sd, bool) or not isinstance(sd, int) or not 0 <= sd < 2 ** 63:
             raise ValueError(f"seed={sd!r}: must be an integer in [0, 2**63)")
+        if self.passivity == "tdpa" and self.architecture not in TDPA_ARCHITECTURES:
+            raise ValueError(f"passivity='tdpa' with architecture={self.architecture!r}: its master "
+                             f"shows only the slave's force, zero in free motion, so no energy enters "
+                             f"at the master's motor and a passive controller could never move the "
+                             f"slave; TDPA runs with {TDPA_ARCHITECTURES}")
         if self.passivity == "wave":
             if self.architecture not in WAVE_ARCHITECTURES:
                 raise ValueError(f"passivity='wave' with architecture={self.architecture!r}: wave "

@@ -1,53 +1,65 @@
 """Passivity of the teleoperator across a delayed channel: the time-domain passivity
 observer and controller (``tdpa``) and wave variables (``wave``).
 
-**Ports and energies (every mode).** The teleoperator (both devices, their controllers
-and the channel) is a two-port between the operator and the environment. Its power
-inputs, from the RFOB forces (eq. 9, + against +x) and the velocity estimates, are
+**Ports and energies (every mode).** The network whose passivity is watched is what
+the bilateral controller and the channel make between the two devices: its ports are
+the motors. At side i (m: master, s: slave) the network outputs the motor's force
+command u_i (k_n i_ref after saturation, eq. 8) and takes in the device's velocity
+estimate v_i, so each port has impedance causality. The power into the network is
 
-    P_m = -f_m v_m     (the operator's force on the master is -f_m)
-    P_s = -f_s v_s     (the environment's force on the slave is -f_s)
+    P_i[n] = -u_i[n] v_i[n]     [W]     (the motor absorbs energy when u opposes v)
 
-less what the device itself stores (its kinetic energy and an end stop's spring,
-:func:`device_energy`: a device giving back what the operator put into it is no
-generation), and each side integrates its input and output energy separately (Ryu,
-Artigas and Preusche 2010's network form of the time-domain passivity approach):
+(Ryu, Kwon and Hannaford 2004, "Stable teleoperation with time-domain passivity
+control", IEEE T-RA 20(2), eq. (3), with the force and velocity of one port). The
+devices, the operator and the environment lie outside: with the DOB's ideal tracking
+m_n a = m_n a_des this is the operator's (environment's) power less what the device's
+inertia stores. Each side integrates its input and output energy separately (Ryu,
+Artigas and Preusche 2010, "A passive bilateral control scheme for a teleoperator with
+time-varying communication delay", Mechatronics 20(7), eqs. (8)-(9)):
 
     E_in,i[n]  = T sum_k max(P_i[k], 0),   E_out,i[n] = T sum_k max(-P_i[k], 0)
 
 (over runs of samples of one sign, gathered to ``ENERGY_QUANTUM_J``: :func:`port_energy`).
+The energy still gathering (``pending``, at most the quantum either way) counts in the
+side's own observer at once, so the controller sees every sample's outflow as it
+happens; it reaches the other side once it has passed the quantum. The books are
+therefore exact to within one quantum per side at any instant: the two-port is passive
+with a stored energy of at most 2 ``ENERGY_QUANTUM_J`` to start from.
 
 Each side sends its E_in through the channel with its packets (delayed, jittered and
 lost like them: a held energy is an old, smaller one, so the check stays conservative).
-The passivity observer of each side compares what it gave out with what the other side
-has been seen to take in:
+The passivity observer (PO) of each side compares what it gave out with what the other
+side has been seen to take in, credited with what its own controller dissipated
+(Ryu, Artigas and Preusche 2010, eqs. (12)-(13), :func:`observer`):
 
-    W_m[n] = E_in,s[n - D] - E_out,m[n],    W_s[n] = E_in,m[n - D] - E_out,s[n]     [J]
+    W_m[n] = E_in,s[n - D] - E_out,m[n] + pending_m[n] + E_pc,m[n - 1]
+    W_s[n] = E_in,m[n - D] - E_out,s[n] + pending_s[n] + E_pc,s[n - 1]     [J]
 
 W_m, W_s >= 0 for all n implies E_in,m + E_in,s - E_out,m - E_out,s >= 0: the two-port
-has generated no energy. ``channel_energy`` (a recorded channel) is min(W_m, W_s), the
-binding one (a sum would let one side's surplus hide the other's deficit). With
-scaling, energy crossing from the master counts position_scale / force_scale times at
-the slave (the ratio of the two ports' powers under ideal tracking), and the inverse back.
+has generated no energy. ``channel_energy`` (a recorded channel) is min(W_m, W_s) after
+the controller has acted, the binding one (a sum would let one side's surplus hide the
+other's deficit). With scaling, energy crossing from the master counts position_scale /
+force_scale times at the slave (the ratio of the two ports' powers under ideal
+tracking), and the inverse back.
 
-**tdpa** (Hannaford and Ryu 2002, "Time-domain passivity control of haptic interfaces",
-IEEE T-RA 18(1); Ryu, Artigas and Preusche 2010, "A passivity-based controller for
-bilateral teleoperation with time-varying delay", Control Eng. Practice 18(6)): while a
-side's observer is negative, a variable damper on that side's device takes out what
-would flow out: its gain is, each period, the one that stops the device's motion
-against its external force within the period (:func:`limit`): the command is bounded
-by c_stop, with
+**tdpa**, the passivity controller (PC) (Hannaford and Ryu 2002, "Time-domain passivity
+control of haptic interfaces", IEEE T-RA 18(1), eqs. (11)-(13); Ryu, Artigas and
+Preusche 2010, eq. (14)): at the port the observer measures, an impedance-type PC is a
+variable damper in series with the motor force (:func:`damper`):
 
-    c_stop = -m_n v / T                       (acceleration-controlled: a_des = -v/T)
-    c_stop = -m_n v / T + f + b_n v           (force-controlled: m_n a = c - f - b_n v)
+    alpha_i[n] = -W_i[n] / (T v_i[n]^2)   if W_i[n] < 0, else 0     [N s/m]
+    u_i'[n]    = u_i[n] - alpha_i[n] v_i[n]
+    E_pc,i[n]  = E_pc,i[n - 1] + T alpha_i[n] v_i[n]^2
 
-Motion with the external force (energy flowing in) is never resisted. This is Hannaford
-and Ryu's damper alpha = -W/(T v^2) at the largest gain a sampled loop can apply
-without reversing the motion (a damper that overshoots makes the device chatter, and
-each reversal leaks energy the observer never gets back). The observer measures the
-physical ports, so the limit reaches it through the device's motion a period later: W
-can dip below zero by about one period's outflow; :data:`TOLERANCE_J` is the bound the
-tests hold it to.
+so the energy the step would have given out beyond the budget is taken out in the same
+step and W_i returns to exactly 0. It acts only while the observer is negative,
+removes only this step's deficit and never holds the device: at v_i = 0 nothing can be
+dissipated and nothing is commanded. Where the actuator's force limit cuts the damper
+short, only what it could take out is credited, and the observer stays negative into
+the next period. Every architecture here outputs motor forces, so both sides use the
+impedance form (an admittance-type PC, which modifies a velocity, has no port to act
+on). What it costs is the position drift the papers report: the slave lags where the
+master's energy has not yet arrived.
 
 **wave** (Niemeyer and Slotine 1991, "Stable adaptive teleoperation", IEEE J. Oceanic
 Eng. 16(1); 2004, "Telemanipulation with time delays", IJRR 23(9)): for the architecture
@@ -80,23 +92,13 @@ from numba import njit
 PASSIVITY_MODES = ("off", "tdpa", "wave")
 OFF, TDPA, WAVE = range(len(PASSIVITY_MODES))
 TOLERANCE_J = 5e-3  # the most the observers may read below zero: ~2 ms of a 2 W outflow
-# energy that must gather before it counts as in or out: 20x what one encoder count
-# (500 nm) moves under the actuator's 10 N, 50x below the tolerance
-ENERGY_QUANTUM_J = 1e-4
-
-
-@njit(cache=True, inline="always")
-def device_energy(v, x, pp):
-    """What a device itself stores [J]: its kinetic energy at the velocity estimate v and,
-    past an end stop at the encoder reading x, the stop's spring energy."""
-    h = 0.5 * pp.mass_n_kg * v * v
-    if x > pp.x_max_m:
-        pen = x - pp.x_max_m
-        h += 0.5 * pp.stop_stiffness_Npm * pen * pen
-    elif x < pp.x_min_m:
-        pen = pp.x_min_m - x
-        h += 0.5 * pp.stop_stiffness_Npm * pen * pen
-    return h
+# energy that must gather before it counts as in or out: 200x what one encoder count
+# (500 nm) moves under the actuator's 10 N, 5x below the tolerance. Smaller quanta let a
+# side's small back-and-forth count as output every other sample, and the controller
+# then cancels the DOB's hold of the operator's push step after step: the master is
+# ratcheted forward and the slave presses harder (1e-4 J: 22 %, 1e-3 J: 15-17 % force
+# error on the wall at 20 ms, tests/test_passivity.py)
+ENERGY_QUANTUM_J = 1e-3
 
 
 @njit(cache=True, inline="always")
@@ -116,19 +118,31 @@ def port_energy(e_in, e_out, pending, dE):
 
 
 @njit(cache=True, inline="always")
-def limit(c, c_stop, f, W):
-    """The TDPA controller on one side: command c [N] limited, while the observer W [J]
-    is negative, so that the device cannot move against its external force f (+ against
-    +x) in the next period: at most c_stop (the command that stops it within the period)
-    when f > 0, at least c_stop when f < 0. Motion with the external force (energy in)
-    is never resisted."""
-    if W >= 0.0:
-        return c
-    if f > 0.0 and c > c_stop:
-        return c_stop
-    if f < 0.0 and c < c_stop:
-        return c_stop
-    return c
+def observer(e_in_other, e_out, pending, e_pc):
+    """The passivity observer of one side, W = E_in,other - E_out + pending + E_pc [J]: the
+    energy the other side has been seen to take in (as received), less what this side
+    gave out, plus its own energy still gathering (:func:`port_energy`) and what its
+    controller has dissipated (Ryu, Artigas and Preusche 2010, eqs. (12)-(13))."""
+    return e_in_other - e_out + pending + e_pc
+
+
+@njit(cache=True, inline="always")
+def damper(u, v, W, T, u_max):
+    """The impedance-type passivity controller at one motor port: (u', dissipated).
+
+    While W < 0 [J] and the device moves (v [m/s] nonzero), a damper alpha = -W / (T v^2)
+    in series with the force command u [N] (|u| <= u_max): u' = u - alpha v, clipped to
+    +-u_max, and the energy T (u - u') v >= 0 it took out this period, which the caller
+    credits to the observer (Hannaford and Ryu 2002, eqs. (11)-(13)). Unclipped, the
+    credit is exactly -W."""
+    if W >= 0.0 or v == 0.0:
+        return u, 0.0
+    out = u + W / (T * v)  # u - alpha v with alpha = -W / (T v^2)
+    if out > u_max:
+        out = u_max
+    elif out < -u_max:
+        out = -u_max
+    return out, T * (u - out) * v
 
 
 @njit(cache=True, inline="always")

@@ -46,6 +46,13 @@ def friction(v, b, fc):
 
 
 @njit(cache=True, inline="always")
+def device_force(v, pp):
+    """What the device's own nominal model takes of a motor force at velocity v [N]: its
+    friction, less the weight of its nominal mass (what eq. 9's RFOB subtracts from u)."""
+    return friction(v, pp.viscous_n_Nspm, pp.coulomb_n_N) - pp.mass_n_kg * pp.gravity_mps2
+
+
+@njit(cache=True, inline="always")
 def end_stop_force(x, v, xmin, xmax, k, d):
     """Load force of the end stops (unilateral spring-dampers), against +x."""
     if x > xmax:

@@ -69,7 +69,7 @@ LINK = np.dtype([
     ("e_in_m", F8), ("e_out_m", F8),  # energy into / out of the master port [J] (core.passivity)
     ("e_in_s", F8), ("e_out_s", F8),  # same at the slave port
     ("po_m", F8), ("po_s", F8),       # passivity observers W_m, W_s [J]
-    ("h_m", F8), ("h_s", F8),         # what each device stored last period [J]
+    ("e_pc_m", F8), ("e_pc_s", F8),   # energy each side's passivity controller dissipated [J]
     ("e_pend_m", F8), ("e_pend_s", F8),  # energy not yet counted as in or out [J]
     ("wave_m", F8), ("wave_s", F8),   # the wave each side computed last (sent next period)
     ("x_sd", F8),          # wave mode: the slave's position command, the integral of v_sd [m]
