@@ -236,3 +236,126 @@ def robot_force_loop(params: SimParams | None = None) -> dict:
     return {"omega_n": wn, "zeta": zeta, "s_closed_form": s_cf,
             "s_measured": complex(*fit.rates), "fit_rel_rms": fit.rel_rms,
             "final_N": float(np.mean(r.f_op[-int(round(0.05 / p.T_s)):]))}
+
+
+
+def robot_loop_matrices(params: SimParams | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The operator robot's force loop with the master held, one control period of the
+    kernel as a linear map: state_{k+1} = (M0 + K_f M1) state_k.
+
+    State (x_r, v_r, v_hat, x_prev, z_dob, z_rfob, u_prev): the robot's true position and
+    velocity, its velocity estimate, its last position reading, the two observers' states
+    and its last force command. One period (core.kernel.control_period, encoder counts and
+    the force limit left out, F_ref = 0 since only the homogeneous loop matters):
+
+        v_hat_k = a_v v_hat_{k-1} + (1 - a_v)(x_k - x_{k-1}) / T    (pseudo-derivative)
+        z_k = z_{k-1} + (1 - a)(u_{k-1} + g m_n v_hat_k - z_{k-1}),
+        f_dis_hat = z_dob - g m_n v_hat       (eqs. 5-8, with u the command; DOB)
+        f_hat = z_rfob - g m_n v_hat          (eq. 9, with u - b_n v_hat; RFOB)
+        u_k = m_n a_ref + f_dis_hat,  a_ref = -K_f f_hat / m_n        (eq. 8, the robot)
+
+    with a_v = exp(-g_v T), a = exp(-g T) (g_dis, g_reac for each observer); then the
+    physics sub-steps with u_k held (k_t/k_n of it reaching the robot), the link f_l =
+    k_l x_r + d_l v_r on the robot (master at rest at 0), semi-implicit Euler as the kernel
+    does: v += dt (u - b v - f_l) / m, x += dt v. Every step is linear and u_k is affine in
+    K_f, so the map is M0 + K_f M1.
+    """
+    p = params or SimParams()
+    r, o, ob, T = p.robot, p.operator, p.observers, p.T_s
+    mn, bn, m, b = r.mass_n_kg, r.viscous_n_Nspm, r.mass_kg, r.viscous_Nspm
+    kl, dl = o.robot_link_stiffness_Npm, o.robot_link_damping_Nspm
+    av, ad, ar = (math.exp(-w * T) for w in (r.velocity_cutoff_radps, ob.g_dis_radps, ob.g_reac_radps))
+    e = np.eye(7)
+    vhat = av * e[2] + (1.0 - av) / T * (e[0] - e[3])
+    zd = e[4] + (1.0 - ad) * (e[6] + ob.g_dis_radps * mn * vhat - e[4])
+    zr = e[5] + (1.0 - ar) * (e[6] - bn * vhat + ob.g_reac_radps * mn * vhat - e[5])
+    f_dis = zd - ob.g_dis_radps * mn * vhat
+    f_hat = zr - ob.g_reac_radps * mn * vhat
+    dt, kt = T / p.substeps, r.force_constant_NpA / r.force_constant_n_NpA
+
+    def substeps(x, v, u):
+        for _ in range(p.substeps):
+            v = v + dt * (kt * u - (b + dl) * v - kl * x) / m
+            x = x + dt * v
+        return x, v
+
+    z = np.zeros(7)
+    M0 = np.vstack([*substeps(e[0], e[1], f_dis), vhat, e[0], zd, zr, f_dis])
+    M1 = np.vstack([*substeps(z, z, -f_hat), z, z, z, z, -f_hat])
+    return M0, M1
+
+
+def held_master_envelope(params: SimParams | None = None, duration: float = 2.0,
+                         windows: int = 10) -> np.ndarray:
+    """Measured: the peak-to-peak link force f_op of the kernel in ``windows`` equal windows
+    of a run of ``duration`` with the master held (a 1e5 kg master barely moves) and the
+    force-controlled robot coupled at t = 0 (as :func:`robot_force_loop`)."""
+    from .simulation import Simulation
+
+    p = (params or SimParams()).replace(**{"master.mass_kg": 1e5})
+    n = int(round(duration / p.T_s))
+    r = Simulation(p, "free", buffer=n, operator="robot").step(n)
+    w = n // windows
+    return np.array([np.ptp(r.f_op[i * w:(i + 1) * w]) for i in range(windows)])
+
+
+def robot_loop_polynomial(params: SimParams | None = None, gain: float | None = None) -> np.ndarray:
+    """Characteristic polynomial in z of :func:`robot_loop_matrices` at K_f = ``gain``
+    (default the parameters' own), highest power first: det(z I - M0 - K_f M1) =
+    A(z) + K_f B(z), affine in K_f since M1 has rank one (K_f enters only through u_k)."""
+    p = params or SimParams()
+    M0, M1 = robot_loop_matrices(p)
+    K = p.operator.robot_force_gain if gain is None else float(gain)
+    return np.poly(M0 + K * M1)
+
+
+def robot_loop_rate(params: SimParams | None = None, gain: float | None = None) -> float:
+    """ln(max |z|) / T of :func:`robot_loop_polynomial` [1/s]: the growth (> 0) or decay
+    (< 0) rate of the least damped mode of the robot's loop with the master held."""
+    p = params or SimParams()
+    return float(math.log(max(abs(np.roots(robot_loop_polynomial(p, gain))))) / p.T_s)
+
+
+def robot_gain_limit(params: SimParams | None = None, gain_max: float = 1e3) -> float:
+    """The force gain K_f above which the operator robot's force loop with the master held
+    turns unstable (:func:`robot_loop_matrices`), in closed form; inf if none up to
+    ``gain_max``.
+
+    On the stability boundary a root of A(z) + K_f B(z) lies on the unit circle, z =
+    e^(j theta), so K_f = -A(z) / B(z) must be real: Im(A(z) conj B(z)) = 0 (with real
+    coefficients, the unit-circle roots of A(z) z^n B(1/z) - z^n A(1/z) B(z)). Each root
+    theta in (0, pi) gives a crossing gain; the limit is the least positive one
+    past which the loop grows (K_f = 0 is the free robot's marginal root at z = 1). The
+    link's stiffness and damping, the observers' and the velocity estimate's cut-offs and
+    the robot's true and nominal mass and friction come from ``params``; its K_f does not.
+    """
+    p = params or SimParams()
+    M0, M1 = robot_loop_matrices(p)
+    A = np.poly(M0)
+    B = np.poly(M0 + M1) - A
+    while abs(A[-1]) < 1e-12 and abs(B[-1]) < 1e-12:  # the common roots z = 0 (states the
+        A, B = A[:-1], B[:-1]                        # loop overwrites) cross nothing
+
+    def im(theta):  # Im(A(z) conj B(z)) on the unit circle
+        z = np.exp(1j * theta)
+        return (np.polyval(A, z) * np.conj(np.polyval(B, z))).imag
+
+    # its zeros in 0 < theta < pi: sign changes on a fine grid, refined by bisection (the
+    # polynomial's roots cluster near z = 1 at 10 kHz, too close for numpy.roots to keep
+    # them on the circle)
+    th = np.linspace(0.0, math.pi, 20001)[1:-1]
+    h = im(th)
+    gains = []
+    for i in np.nonzero(np.sign(h[:-1]) * np.sign(h[1:]) < 0)[0]:
+        lo, hi = th[i], th[i + 1]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if np.sign(im(mid)) == np.sign(h[i]) else (lo, mid)
+        z = np.exp(0.5j * (lo + hi))
+        k = -np.polyval(A, z) / np.polyval(B, z)
+        if 1e-9 < k.real <= gain_max:
+            gains.append(float(k.real))
+    for k in sorted(gains):
+        if max(abs(np.linalg.eigvals(M0 + k * (1.0 + 1e-4) * M1))) > 1.0:
+            return k
+    return math.inf

@@ -69,3 +69,34 @@ def test_force_errors_follow_eq_25_not_w2(mode):
     e = e1.force_errors(mode, duration=2.0)
     assert e["fault"] == "" and e["sse_kt_pct"] < 0.01
     assert e["true_error_kt_pct"] == pytest.approx(5.0, rel=0.01)
+
+
+# -- the robot's own loop: its stability limit in closed form (issue 20, item 6) ----------------
+SOFT_LINKS = [(1e4, 5.5), (5e3, 5.5), (2e4, 11.0)]
+
+
+def _link(k, d, **kw):
+    return core.SimParams().replace(robot_link_stiffness_Npm=k, robot_link_damping_Nspm=d, **kw)
+
+
+@pytest.mark.parametrize("k,d", SOFT_LINKS)
+def test_the_closed_form_gain_limit_is_where_the_held_robot_loop_turns_unstable_in_the_kernel(k, d):
+    p = _link(k, d)
+    lim = e1.robot_gain_limit(p)
+    assert 1.0 < lim < 3.0
+    # the model itself: the least damped root crosses the unit circle there
+    assert e1.robot_loop_rate(p, 0.99 * lim) < 0.0 < e1.robot_loop_rate(p, 1.01 * lim)
+    # the kernel (encoder counts, force limit and all): 5 % below the limit the link force
+    # rings down, 5 % above it does not (it grows into a limit cycle held by the force limit)
+    below = e1.held_master_envelope(p.replace(robot_force_gain=0.95 * lim))
+    above = e1.held_master_envelope(p.replace(robot_force_gain=1.05 * lim))
+    assert below[-1] < 0.2 * below[0] and np.all(np.diff(below[len(below) // 2:]) < 0)
+    assert above[-1] > 0.5 * above[0]
+
+
+def test_the_gain_limit_follows_the_link_and_the_default_link_is_far_from_it():
+    # lighter damping, lower limit; the default link (zeta 0.32 at K_f = 1) is far inside
+    assert e1.robot_gain_limit(_link(1e4, 5.5)) < e1.robot_gain_limit(_link(1e4, 11.0))
+    assert e1.robot_gain_limit() > 5.0 * core.SimParams().operator.robot_force_gain
+    M0, M1 = e1.robot_loop_matrices(_link(1e4, 5.5))
+    assert np.linalg.matrix_rank(M1) == 1  # K_f enters through the command alone
