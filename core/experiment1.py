@@ -85,6 +85,17 @@ def _link_damping(k_link: float, gain: float = 1.0, zeta: float | None = None) -
     return 2.0 * zeta * math.sqrt(m * gain * k_link) / gain
 
 
+# The soft, lightly damped link (k_l [N/m], d_l [N s/m]) and the force gains near the
+# robot's limit at which the paper's claim shows (issue 20, item 6; :func:`window_map`).
+SOFT_LINK = (1e4, 5.5)
+SOFT_LINK_GAINS = (2.25, 2.3, 2.5)
+# The window map's axes: link stiffness [N/m], link damping [N s/m], and K_f as a
+# multiple of the cell's held-master limit (:func:`robot_gain_limit`).
+MAP_STIFFNESSES_NPM = (5e3, 1e4, 2e4)
+MAP_DAMPINGS_NSPM = (2.75, 5.5, 11.0)
+MAP_GAIN_RATIOS = (0.5, 1.0, 1.25, 1.4, 1.5, 1.6)
+
+
 def operator_models() -> dict[str, OperatorModel]:
     """The operator models of the experiment-1 table, by name (defaults from SimParams)."""
     p = SimParams()
@@ -104,6 +115,14 @@ def operator_models() -> dict[str, OperatorModel]:
         models.append(OperatorModel(f"robot_gain_{g:g}", f"force-controlled robot, K_f = {g:g}",
                                     "force-controlled robot", "robot",
                                     {"robot_force_gain": g, "robot_link_damping_Nspm": _link_damping(kl, g)}))
+    ks, ds = SOFT_LINK
+    lim = robot_gain_limit(p.replace(robot_link_stiffness_Npm=ks, robot_link_damping_Nspm=ds))
+    for g in SOFT_LINK_GAINS:
+        models.append(OperatorModel(
+            f"robot_soft_{g:g}",
+            f"force-controlled robot, soft light link {ks:g} N/m, {ds:g} N s/m, K_f = {g:g} "
+            f"({g / lim:.2f} x its held-master limit {lim:.3g})", "force-controlled robot, soft light link",
+            "robot", {"robot_link_stiffness_Npm": ks, "robot_link_damping_Nspm": ds, "robot_force_gain": g}))
     kp, kd = 1e4, 200.0  # 100 rad/s, critically damped: stiff beside the 4 kg virtual master
     models.append(OperatorModel(
         "position_robot", f"position-controlled robot (K_p = {kp:g} 1/s^2, K_d = {kd:g} 1/s)",
@@ -116,8 +135,6 @@ def operator_models() -> dict[str, OperatorModel]:
             {"hand_stiffness_Npm": K, "hand_damping_Nspm": D}, ((0.0, _held_target(K)),)))
     return {m.name: m for m in models}
 
-
-OPERATOR_MODELS = operator_models()
 
 
 def run_metrics(t, x_m, f_s, f_env, bands=BANDS) -> dict:
@@ -359,3 +376,40 @@ def robot_gain_limit(params: SimParams | None = None, gain_max: float = 1e3) -> 
         if max(abs(np.linalg.eigvals(M0 + k * (1.0 + 1e-4) * M1))) > 1.0:
             return k
     return math.inf
+
+
+def _cell_figures(c: dict) -> dict:
+    """What the window map keeps of a :func:`compare`."""
+    keep = ("settling_5pct_s", "overshoot_x_m_pct", "peak_f_env_N")
+    return {**{m: {**{k: c[m][k] for k in keep}, "faults": c[m]["faults"]} for m in ("P", "PD")},
+            "ratio_P_over_PD": c["ratio_P_over_PD"], "winner": c["winner"], "clear": c["clear"]}
+
+
+def window_map(stiffnesses=MAP_STIFFNESSES_NPM, dampings=MAP_DAMPINGS_NSPM, gain_ratios=MAP_GAIN_RATIOS,
+               shifts: int = SHIFTS, duration: float = DURATION_S, base: SimParams | None = None) -> dict:
+    """Experiment 1 over the operator robot's link and force gain: for every link stiffness
+    k_l, damping d_l and K_f = r K_f_lim (r in ``gain_ratios``, K_f_lim the held-master
+    limit of :func:`robot_gain_limit`, in closed form), P against PD as :func:`compare`.
+
+    Returns {"cells": [{"k_l_Npm", "d_l_Nspm", "gain_limit", "gain_ratio", "gain", "P",
+    "PD" (settling 5 %, overshoot and peak wall force summaries, faults),
+    "ratio_P_over_PD", "winner", "clear"}, ...], "axes": the three axes}."""
+    b = base or SimParams()
+    cells = []
+    for k in stiffnesses:
+        for d in dampings:
+            lim = robot_gain_limit(b.replace(robot_link_stiffness_Npm=k, robot_link_damping_Nspm=d))
+            for r in gain_ratios:
+                g = r * lim
+                m = OperatorModel(f"map_{k:g}_{d:g}_{r:g}", "", "window map", "robot",
+                                  {"robot_link_stiffness_Npm": k, "robot_link_damping_Nspm": d,
+                                   "robot_force_gain": g})
+                cells.append({"k_l_Npm": float(k), "d_l_Nspm": float(d), "gain_limit": lim,
+                              "gain_ratio": float(r), "gain": g,
+                              **_cell_figures(compare(m, shifts, duration, b))})
+    return {"cells": cells, "axes": {"k_l_Npm": list(map(float, stiffnesses)),
+                                     "d_l_Nspm": list(map(float, dampings)),
+                                     "gain_ratio": list(map(float, gain_ratios))}}
+
+
+OPERATOR_MODELS = operator_models()  # after robot_gain_limit, which the soft-link labels use

@@ -100,3 +100,29 @@ def test_the_gain_limit_follows_the_link_and_the_default_link_is_far_from_it():
     assert e1.robot_gain_limit() > 5.0 * core.SimParams().operator.robot_force_gain
     M0, M1 = e1.robot_loop_matrices(_link(1e4, 5.5))
     assert np.linalg.matrix_rank(M1) == 1  # K_f enters through the command alone
+
+
+def test_on_the_soft_light_link_near_the_limit_pd_settles_faster_by_about_the_papers_ratio():
+    # issue 20 item 6: 1e4 N/m, 5.5 N s/m, K_f = 2.3 (the paper's "gains pushed to the limits")
+    m = e1.OPERATOR_MODELS["robot_soft_2.3"]
+    assert m.params == {"robot_link_stiffness_Npm": 1e4, "robot_link_damping_Nspm": 5.5,
+                        "robot_force_gain": 2.3}
+    c = e1.compare(m)
+    assert c["winner"] == "PD" and c["clear"] and c["ratio_P_over_PD"] > 1.5
+    assert c["P"]["faults"] == c["PD"]["faults"] == 0
+
+
+def test_the_window_map_gives_the_closed_form_limit_and_both_modes_per_cell():
+    w = e1.window_map(stiffnesses=(1e4,), dampings=(5.5,), gain_ratios=(0.5, 1.5), shifts=4)
+    assert w["axes"] == {"k_l_Npm": [1e4], "d_l_Nspm": [5.5], "gain_ratio": [0.5, 1.5]}
+    lim = e1.robot_gain_limit(_link(1e4, 5.5))
+    below, above = w["cells"]
+    for c, r in ((below, 0.5), (above, 1.5)):
+        assert (c["k_l_Npm"], c["d_l_Nspm"], c["gain_ratio"]) == (1e4, 5.5, r)
+        assert c["gain_limit"] == pytest.approx(lim) and c["gain"] == pytest.approx(r * lim)
+        for mode in ("P", "PD"):
+            assert c[mode]["faults"] == 0 and c[mode]["settling_5pct_s"]["of"] == 4
+            assert math.isfinite(c[mode]["overshoot_x_m_pct"]["median"])
+    # inside the robot's own limit P settles faster; past it, where the master's yielding
+    # keeps the coupled loop stable, PD does
+    assert below["winner"] == "P" and above["winner"] == "PD" and above["ratio_P_over_PD"] > 1.5
