@@ -270,7 +270,111 @@ def section_exp1(R) -> list[str]:
         ev = ", ".join(f"({fmt(t)}, {fmt(x, 4)})" for t, x in m["events"])
         ev = f"; events {ev}" if ev else ""
         L.append(f"- {m['label']}: operator `{m['operator']}`, {over}{ev}.")
+    if "window_map" in e1:
+        L += ["", *section_exp1_window(R)]
     return L + [""]
+
+
+def _map_ratio(c: dict) -> str:
+    """t_P / t_PD of a window-map cell, or which mode does not settle within the run."""
+    if _finite(c["ratio_P_over_PD"]):
+        return fmt(c["ratio_P_over_PD"])
+    p, d = (c[m]["settling_5pct_s"]["median"] is not None for m in ("P", "PD"))
+    return "neither settles" if not (p or d) else ("P does not settle" if not p else "PD does not settle")
+
+
+def _finite(v) -> bool:
+    return v is not None and math.isfinite(float(v))
+
+
+def _span(vals, nd: int = 3) -> str:
+    lo, hi = min(vals), max(vals)
+    return fmt(lo, nd) if fmt(lo, nd) == fmt(hi, nd) else f"{fmt(lo, nd)}-{fmt(hi, nd)}"
+
+
+def section_exp1_window(R) -> list[str]:
+    """The window map (core.experiment1.window_map): where, over the operator robot's link
+    and force gain, the paper's claims (PD settles faster, by t_P / t_PD about the paper's;
+    PD overshoots less) hold and where they do not; every figure from the data."""
+    e1 = R["exp1"]
+    w, sl = e1["window_map"], e1["soft_link"]
+    cells = w["cells"]
+    hc = sl["held_check"]
+    dur = R["config"]["exp1_s"]
+    L = ["### Where the paper's claim holds: the operator robot near its own limit", "",
+         "Section 5.1: the gains are \"pushed to the limits\". The operator robot's own force loop, with the "
+         "master held, is stable up to a force gain K_f_lim that depends on its link: the closed form "
+         "(core.experiment1.robot_gain_limit) is the root-locus crossing of the kernel's own control period "
+         "(observers, pseudo-derivative velocity, sub-steps) written as a linear map whose characteristic "
+         "polynomial is A(z) + K_f B(z). For the soft, lightly damped link "
+         f"({fmt_k(sl['k_l_Npm'])} N/m, {fmt(sl['d_l_Nspm'])} N s/m) K_f_lim = {fmt(sl['gain_limit'])}; the "
+         f"kernel with the master held agrees: at {fmt(hc['below']['gain_ratio'])} K_f_lim the link force's "
+         f"oscillation falls from {fmt(hc['below']['first_N'])} to {fmt(hc['below']['last_N'])} N (peak to "
+         f"peak) over {fmt(hc['duration_s'])} s, at {fmt(hc['above']['gain_ratio'])} K_f_lim it goes from "
+         f"{fmt(hc['above']['first_N'])} to {fmt(hc['above']['last_N'])} N.", "",
+         f"The map: experiment 1 (the wall, {e1['shifts']} shifted walls, {fmt(dur)} s runs) with the robot "
+         "on each link at K_f = r K_f_lim. Settling (5 % band) median [min, max] over the shifted walls; "
+         "winner as in the operator table.", "",
+         "| k_l [N/m] | d_l [N s/m] | K_f_lim (master held) | r = K_f / K_f_lim | K_f | settling P [s] "
+         "| settling PD [s] | t_P / t_PD | overshoot P / PD [%] | winner |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        win = _winner(c) if c["winner"] else "none"
+        L.append(f"| {fmt_k(c['k_l_Npm'])} | {fmt(c['d_l_Nspm'])} | {fmt(c['gain_limit'])} | "
+                 f"{fmt(c['gain_ratio'])} | {fmt(c['gain'])} | {_med(c['P']['settling_5pct_s'])} | "
+                 f"{_med(c['PD']['settling_5pct_s'])} | {_map_ratio(c)} | "
+                 f"{fmt(c['P']['overshoot_x_m_pct']['median'])} / "
+                 f"{fmt(c['PD']['overshoot_x_m_pct']['median'])} | {win} |")
+    L += ["", *window_verdicts(R)]
+    return L
+
+
+def _cell_name(c: dict) -> str:
+    return f"{fmt_k(c['k_l_Npm'])} N/m, {fmt(c['d_l_Nspm'])} N s/m, K_f = {fmt(c['gain'])}"
+
+
+def window_verdicts(R) -> list[str]:
+    """The window map's findings in words (see :func:`section_exp1_window`)."""
+    e1, P = R["exp1"], R["paper"]
+    cells = e1["window_map"]["cells"]
+    paper_ratio = P["settle_P"] / P["settle_PD"]
+    dur = R["config"]["exp1_s"]
+    wins = [c for c in cells if c["winner"] == "PD" and c["clear"]]
+    inside = [c for c in cells if c["gain_ratio"] <= 1.0]
+    p_inside = [c for c in inside if c["winner"] == "P"]
+    unsettled = [c for c in cells if not _finite(c["ratio_P_over_PD"])]
+    out = [f"- **Where the robot's own loop is stable** (r <= 1, {len(inside)} cells): P settles faster in "
+           f"{len(p_inside)} of them (t_P / t_PD = {_span([c['ratio_P_over_PD'] for c in p_inside], 2)})."
+           if p_inside else f"- **Where the robot's own loop is stable** (r <= 1, {len(inside)} cells): P "
+           "settles faster in none of them."]
+    if wins:
+        rs = [c["gain_ratio"] for c in wins]
+        ratios = [c["ratio_P_over_PD"] for c in wins]
+        near = [c for c in wins if abs(c["ratio_P_over_PD"] - paper_ratio) <= 0.25 * paper_ratio]
+        holds = "the paper's t_P / t_PD lies " + ("inside" if min(ratios) <= paper_ratio <= max(ratios)
+                                                  else "outside") + " that range"
+        nr = (f"within 25 % of it ({fmt(paper_ratio, 2)}) in {len(near)}: "
+              + "; ".join(_cell_name(c) + f" ({fmt(c['ratio_P_over_PD'])})" for c in near)
+              if near else f"none within 25 % of it ({fmt(paper_ratio, 2)})")
+        less = [c for c in wins if _order(c, "overshoot_x_m_pct") == "less"]
+        out += [f"- **PD settles faster, clearly (the ranges over the wall shifts apart)** in {len(wins)} of "
+                f"{len(cells)} cells, all at r = {_span(rs)}: "
+                + ("above" if min(rs) > 1.0 else "reaching below") + " the robot's held-master limit, where "
+                "the robot alone would oscillate against a held master and the yielding master keeps the "
+                f"coupled loop stable. There t_P / t_PD = {_span(ratios)}; {holds}, {nr}.",
+                "- **The overshoot claim** (PD overshoots less) holds in "
+                + (f"{len(less)} of those cells: " + "; ".join(_cell_name(c) for c in less) if less else
+                   "none of those cells") + f": PD's master overshoot there is "
+                f"{_span([c['PD']['overshoot_x_m_pct']['median'] for c in wins])} % against P's "
+                f"{_span([c['P']['overshoot_x_m_pct']['median'] for c in wins])} % (the paper: "
+                f"{P['overshoot_P']} -> {P['overshoot_PD']} %)."]
+    else:
+        out.append(f"- **PD settles faster, clearly, in none of the {len(cells)} cells.**")
+    if unsettled:
+        out.append(f"- **Past the window** ({len(unsettled)} cells, r = "
+                   f"{_span([c['gain_ratio'] for c in unsettled])}): P, or both, do not settle within the "
+                   f"{fmt(dur)} s run.")
+    return out
 
 
 def _order(c: dict, key: str, tol: float = 0.05) -> str:
@@ -299,6 +403,8 @@ def exp1_verdicts(R) -> list[str]:
             dirn = "PD settles faster, the paper's direction"
             dirn += "" if clear else " (the ranges over the wall shifts overlap)"
             size = ("and about its size" if min(ratios) > 0.75 * paper_ratio
+                    else f"and its size inside the family's range (t_P / t_PD = {rr}, the paper's "
+                         f"{paper_ratio:.1f})" if min(ratios) <= paper_ratio <= max(ratios)
                     else f"yet not its size (t_P / t_PD = {rr} against {paper_ratio:.1f})")
         elif not pd_wins:
             dirn = f"P settles faster (t_P / t_PD = {rr}): the paper's direction is not reproduced"

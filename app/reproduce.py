@@ -122,10 +122,25 @@ def fig2(cfg, outdir: Path, prog: Progress) -> dict:
 
 
 # -- 2. Fig. 5: experiment 1 -----------------------------------------------------------------
+def _held_check(p) -> dict:
+    """The kernel with the master held on the soft link, 5 % below and above the closed-form
+    K_f limit: the link force's peak-to-peak in the first and the last of ten windows."""
+    q = p.replace(robot_link_stiffness_Npm=experiment1.SOFT_LINK[0],
+                  robot_link_damping_Nspm=experiment1.SOFT_LINK[1])
+    lim = experiment1.robot_gain_limit(q)
+    out = {"duration_s": 2.0}
+    for name, r in (("below", 0.95), ("above", 1.05)):
+        env = experiment1.held_master_envelope(q.replace(robot_force_gain=r * lim), duration=2.0)
+        out[name] = {"gain_ratio": r, "first_N": float(env[0]), "last_N": float(env[-1])}
+    return out
+
+
 def exp1(cfg, outdir: Path, prog: Progress) -> dict:
     """Fig. 5: experiment 1 under every operator model, force errors, the robot's loop, the figure."""
     table = experiment1.operator_table(shifts=cfg["exp1_shifts"], duration=cfg["exp1_s"])
     prog.step("Fig. 5: operator models")
+    window = experiment1.window_map(shifts=cfg["exp1_shifts"], duration=cfg["exp1_s"])
+    prog.step("Fig. 5: the robot's window map")
     runs = {m: core.simulate("wall", m, duration=cfg["exp1_s"]) for m in ("P", "PD")}
     errors = {m: experiment1.force_errors(m, duration=cfg["exp1_s"]) for m in ("P", "PD")}
     p = core.SimParams()
@@ -133,6 +148,13 @@ def exp1(cfg, outdir: Path, prog: Progress) -> dict:
     prog.step("Fig. 5: figure")
     return {"png": png, "default_model": "robot", "operators": table, "force_errors": errors,
             "robot_force_loop": experiment1.robot_force_loop(),
+            "window_map": window,
+            "soft_link": {"k_l_Npm": experiment1.SOFT_LINK[0], "d_l_Nspm": experiment1.SOFT_LINK[1],
+                          "gain_limit": experiment1.robot_gain_limit(p.replace(
+                              robot_link_stiffness_Npm=experiment1.SOFT_LINK[0],
+                              robot_link_damping_Nspm=experiment1.SOFT_LINK[1])),
+                          "models": [f"robot_soft_{g:g}" for g in experiment1.SOFT_LINK_GAINS],
+                          "held_check": _held_check(p)},
             "single_run": {m: experiment1.run_metrics(r.t, r.x_m, r.f_s, r.f_env) for m, r in runs.items()},
             "shifts": cfg["exp1_shifts"], "count_m": core.SimParams().slave.encoder_m,
             "wall": {"x_m": p.environment.wall_m, "k_Npm": p.environment.wall_stiffness_Npm,
@@ -327,7 +349,7 @@ def compute(outdir: Path, prog: Progress | None = None) -> dict:
     return R
 
 
-STEPS = 16
+STEPS = 17
 
 
 def readme_path(out: Path) -> Path | None:
