@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import core
+from core import experiment1
 
 RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results" / "results.json"
 MISSING = "run `yanksim reproduce`"
@@ -57,6 +58,25 @@ def _exp1(r: dict) -> str:
                if pd > p else "PD settles faster, as the paper claims."))
 
 
+def _window(r: dict) -> str:
+    e = r["exp1"]
+    c = e["operators"][WINDOW_MODEL]
+    sl = e["soft_link"]
+    p, pd = (c[m]["settling_5pct_s"]["median"] for m in ("P", "PD"))
+    op, opd = (c[m]["overshoot_x_m_pct"]["median"] for m in ("P", "PD"))
+    if None in (p, pd, op, opd):
+        raise TypeError(WINDOW_MODEL)
+    paper = {row["quantity"]: row["paper"] for row in r["main_table"]}
+    pp = paper["force settling time P, median over wall shifts [s]"]
+    ppd = paper["force settling time PD, median over wall shifts [s]"]
+    return (f"Ours: force settling (5 %) P {p:.3g} s, PD {pd:.3g} s (t_P / t_PD = {p / pd:.2f}; the paper "
+            f"{pp / ppd:.1f}); the robot's held-master limit here is K_f = {sl['gain_limit']:.3g}. "
+            + ("PD settles faster, as the paper claims" if pd < p else "P settles faster, unlike the paper")
+            + f"; master overshoot P {op:.3g} %, PD {opd:.3g} %: "
+            + ("PD overshoots less, as in the paper." if opd < op
+               else "PD overshoots more, unlike the paper."))
+
+
 def _region(r: dict, scale: float, k: float) -> dict:
     for reg in r["contact"]["regions"]:
         if reg["scale"] == scale and reg["k_lo"] * (1 - 1e-9) <= k <= reg["k_hi"] * (1 + 1e-9):
@@ -92,11 +112,27 @@ def _by_hand(r: dict) -> str:
             "with the scripted hammer (experiment 2): " + _nail(r).split(": ", 1)[1])
 
 
+# experiment 1's window (core.experiment1.window_map): the soft link at K_f = 2.3
+_WK, _WD = experiment1.SOFT_LINK
+_WG = 2.3
+WINDOW_MODEL = f"robot_soft_{_WG:g}"  # its row of the operator table (SOFT_LINK_GAINS)
+_WLIM = experiment1.robot_gain_limit(core.SimParams().replace(robot_link_stiffness_Npm=_WK,
+                                                              robot_link_damping_Nspm=_WD))
+
 PRESETS: tuple[Preset, ...] = (
     Preset("Experiment 1: operator robot on steel", "wall", "robot", "PD", True, 0.1,
            "The force-controlled operator robot pushes 5.8 N; the slave strikes the steel block. "
            "Watch the impact view: PD (solid) against the P twin (dashed), their peak force and "
            "settling time in the scoreboard.", _exp1),
+    Preset("Experiment 1's window: soft link, robot gain near its limit", "wall", "robot", "PD", True, 0.1,
+           f"The operator robot on a soft, lightly damped link ({_WK:g} N/m, {_WD:g} N s/m) with its force "
+           f"gain pushed to K_f = {_WG:g}, past where its own loop against a held master grows "
+           f"(K_f = {_WLIM:.3g}): the master yields, so the coupled loop still settles, but slowly. "
+           "Watch the force chart after the impact: the P twin (dashed) keeps ringing while PD (solid) "
+           "damps the ringing in fewer swings; the scoreboard's settling times show "
+           "PD faster, as the paper claims. The master's overshoot does not follow the paper: PD's is "
+           "not smaller.", _window,
+           {"robot_link_stiffness_Npm": _WK, "robot_link_damping_Nspm": _WD, "robot_force_gain": _WG}),
     Preset("PD settles faster: soft contact, filter x3", "wall", "constant", "PD", True, 0.25,
            "A 1e3 N/m contact with the yank filter 3x Table I's bandwidth, pushed by a 5.8 N force "
            "source: the yank damps the contact oscillation, so PD settles in fewer swings than P.",

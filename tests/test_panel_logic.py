@@ -13,6 +13,7 @@ import pytest
 
 import core
 from app import charts, experiments, inputs, panel, scene
+from core import experiment1 as e1
 from core import strikes
 
 
@@ -153,6 +154,35 @@ def test_every_experiment_verdict_is_formatted_from_results_json(tmp_path):
     bad = tmp_path / "results.json"
     bad.write_text(json.dumps({"exp1": {}}))
     assert experiments.load_results(bad) == {"exp1": {}} and experiments.load_results(tmp_path / "no") == {}
+
+
+def test_the_window_experiment_sets_up_the_soft_link_near_the_robots_limit_and_says_what_it_shows():
+    # issue 20 item 6: a guided experiment of its own, set up in-process through the same
+    # command path the panel's button uses
+    from app.runner import Runner
+
+    preset = next(p for p in experiments.PRESETS if p.title.startswith("Experiment 1's window"))
+    runner = Runner(clock=lambda: 100.0)  # not started: commands apply on this thread
+    experiments.apply_preset(runner, preset)
+    v = runner.view
+    o = v.params.operator
+    assert (o.robot_link_stiffness_Npm, o.robot_link_damping_Nspm, o.robot_force_gain) == (1e4, 5.5, 2.3)
+    assert v.scenario.name == "wall" and v.operator == "robot" and v.compare and v.force_control == "PD"
+    assert v.speed == preset.speed and not v.paused
+    # the gain it sets lies past the closed-form limit it quotes, inside the window the map shows
+    lim = e1.robot_gain_limit(v.params)
+    assert f"K_f = {lim:.3g}" in preset.look_for and 1.0 < o.robot_force_gain / lim < 1.6
+    # its verdict comes from the operator table's row for these parameters
+    m = e1.OPERATOR_MODELS[experiments.WINDOW_MODEL]
+    assert m.params == preset.params
+    row = {"P": {"settling_5pct_s": {"median": 0.68}, "overshoot_x_m_pct": {"median": 20.0}},
+           "PD": {"settling_5pct_s": {"median": 0.41}, "overshoot_x_m_pct": {"median": 27.0}}}
+    q = "force settling time {}, median over wall shifts [s]"
+    fake = {"exp1": {"operators": {experiments.WINDOW_MODEL: row}, "soft_link": {"gain_limit": lim}},
+            "main_table": [{"quantity": q.format(m), "paper": v} for m, v in (("P", 0.76), ("PD", 0.33))]}
+    text = experiments.verdict_text(preset, fake)
+    assert "P 0.68 s, PD 0.41 s" in text and "t_P / t_PD = 1.66" in text
+    assert "PD settles faster" in text and "PD overshoots more" in text
 
 
 def test_the_camera_backs_off_on_a_narrow_canvas():
