@@ -7,6 +7,13 @@ scenario's default). :data:`OPERATOR_MODELS` are the operators the result is com
 under: the pure force source, the force-controlled robot with other link stiffnesses
 and force-loop gains, a stiff position-controlled robot and a human-arm impedance.
 
+The paper's gains are "pushed to the limits". :func:`robot_gain_limit` gives the robot's
+own limit, the K_f past which its force loop with the master held grows, in closed form
+from the kernel's control period written as a linear map (:func:`robot_loop_matrices`);
+:func:`window_map` runs the experiment over link stiffness, link damping and K_f as a
+multiple of that limit, and the soft, lightly damped link (SOFT_LINK, SOFT_LINK_GAINS)
+joins the operator table: where PD settles faster, it is there.
+
 Settling times hinge on the encoder: the contact equilibrium 0.03 m + 5.8 N / 1e5 N/m
 lands on a 500 nm count edge, where the slave's RFOB force chatters by one count. So
 each figure is taken over ``shifts`` runs with the wall moved by j/shifts of a count
