@@ -119,12 +119,18 @@ def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
         d.next += 1
 
 
+def is_ideal(params) -> bool:
+    """No delay, jitter or loss: each packet is handed over in the period it is sent (the
+    derived flag ``ideal``)."""
+    ch = params.channel
+    return steps(ch.delay_s, params.T_s) == 0 and steps(ch.jitter_s, params.T_s) == 0 and ch.loss == 0.0
+
+
 def is_direct(params) -> bool:
     """No delay, jitter, loss or scaling: the kernel lets each side read the other's
     signals as they are (the derived flag ``direct``)."""
     ch = params.channel
-    return (steps(ch.delay_s, params.T_s) == 0 and steps(ch.jitter_s, params.T_s) == 0 and ch.loss == 0.0
-            and ch.position_scale == 1.0 and ch.force_scale == 1.0)
+    return is_ideal(params) and ch.position_scale == 1.0 and ch.force_scale == 1.0
 
 
 def steps(seconds: float, T_s: float) -> int:
@@ -137,6 +143,26 @@ def in_flight(d) -> int:
     return int(d.sent - d.next)
 
 
+def read_velocities(s, params) -> tuple[float, float]:
+    """The other side's velocity each side reads now under ``params``, in its own frame:
+    (v_s' at the master, v_m' at the slave) [m/s], as core.kernel.bilateral forms them.
+
+    With no delay, jitter or loss (:func:`is_ideal`) a side reads the other's latest
+    estimate ``v_est``, the one it read in the last period: directly, or handed over
+    that period (what the receivers hold may be stale: direct, the kernel does not fill
+    them; just switched from a delay, they hold a delayed value). Otherwise it reads what
+    its receiver holds. Either times the frame's scale, the same product as the kernel's
+    (v_s' = (1/alpha_p) v, v_m' = alpha_p v, the factors of core.records.pack; 1 x v = v
+    when direct), so an unchanged channel gives the same bits."""
+    lk = s.link
+    ap = params.channel.position_scale
+    if is_ideal(params):
+        v_s, v_m = s.slave.v_est, s.master.v_est
+    else:
+        v_s, v_m = lk.s2m.rx_v, lk.m2s.rx_v
+    return (1.0 / ap) * float(v_s), ap * float(v_m)
+
+
 def prepare_link(s, params, old=None) -> None:
     """Set the link's states of state record ``s`` for ``params`` so nothing jumps.
 
@@ -144,9 +170,19 @@ def prepare_link(s, params, old=None) -> None:
     holding the other's start position. On a live change from ``old``: switching the
     TDPA on starts its energies from zero (in flight too: packets sent before carry no
     energy); switching wave mode on (or its architecture) starts the waves at rest
-    (core.passivity.wave_rest) and the slave's command where the slave is; the
-    four-channel's acceleration estimates start at zero from the velocities held now.
-    Delay, jitter and loss need nothing: packets in flight keep their arrival."""
+    (core.passivity.wave_rest) and the slave's command where the slave is; switching
+    to the four-channel starts its acceleration estimates at zero.
+
+    The four-channel's estimate a'[k] differences the other side's velocity as read,
+    (v'[k] - v'[k-1]) / T (core.architectures.lag_derivative): its memory v'[k-1] is set
+    to what each side reads now under ``params`` (:func:`read_velocities`), so the next
+    difference is the signal's own one-period change, whatever changed. A change that
+    alters nothing the sides read leaves it bit-identical; one that does (a delay
+    removed: the received velocity jumps from v(t - D T) to v(t); a new position scale)
+    moves the memory with the reading instead of kicking the estimate by
+    (1 - exp(-g_a T)) (jump) / T. Delay, jitter and loss need nothing else: packets in
+    flight keep their arrival, except that a change to the direct loop drops them (the
+    kernel stops reading the channel; a delay set later starts from an empty one)."""
     from .passivity import wave_rest
 
     lk = s.link
@@ -162,6 +198,11 @@ def prepare_link(s, params, old=None) -> None:
             d.rx_x, d.rx_v, d.rx_f = ps.x_enc, ps.v_est, ps.f
             d.rx_aux = w if oc0.passivity == "wave" else ps.yank
             d.rx_e = e
+    if old is not None and not is_direct(old) and is_direct(params):
+        # the kernel stops calling transfer: the packets in flight are dropped now, as the
+        # ideal path drops them every period, or a later delay would deliver them stale
+        for d in (lk.m2s, lk.s2m):
+            d.next = d.sent
     oc = None if old is None else old.channel
     if oc is not None and ch.passivity == "tdpa" and oc.passivity != "tdpa":
         lk.e_in_m = lk.e_out_m = lk.e_in_s = lk.e_out_s = lk.e_pend_m = lk.e_pend_s = 0.0
@@ -179,6 +220,4 @@ def prepare_link(s, params, old=None) -> None:
     if ch.architecture == "four-channel":
         if oc is None or oc.architecture != "four-channel":
             lk.acc_m = lk.acc_s = 0.0
-        # the velocity each side last read, in its own frame, so the estimate has no kick
-        lk.vprev_m = lk.s2m.rx_v / ch.position_scale
-        lk.vprev_s = lk.m2s.rx_v * ch.position_scale
+        lk.vprev_m, lk.vprev_s = read_velocities(s, params)
