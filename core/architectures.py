@@ -69,7 +69,17 @@ hidden, above it felt. Against a spring k and an operator of damping D that is
 m_n (1+kappa) s^3 + D s^2 + (k + g_a D) s + g_a k = 0, stable (Routh) for any stiffness
 only if g_a < D / (m_n (1 + kappa)); g_a = 18 N s/m / (m_n (1 + kappa))
 (``ACCEL_DAMPING_NSPM``; 30 rad/s for 0.3 kg unscaled) keeps it so for the hand's
-20 N s/m. That is Lawrence's trade: transparency up to g_a, stability above.
+20 N s/m. That is Lawrence's trade: transparency up to g_a, stability above. The
+operator feels Z_t = kappa Z_e + m_n (1 + kappa) s^2/(s + g_a) (core.transparency.
+four_channel_closed_form): unscaled on a 1000 N/m spring within 1 dB of Z_e below ~4 Hz.
+``ChannelParams.accel_cutoff_radps`` sets g_a (0: this rule).
+
+The DOB's own estimate, (u - f_dis_hat)/m_n = a + s/(s + g_dis) f_d/m_n, would be faster
+(g_dis = 1000 rad/s) but is not offered: it is local to each side, so it would need a
+packet column of its own (the packet's extra signal is the yank), it carries every
+change of the disturbance f_d, contact force included, through at high frequency, and
+by the Routh bound above a faster estimate loses stiff contacts unless the operator's
+damping grows with it. A higher ``accel_cutoff_radps`` shows that trade directly.
 """
 
 from __future__ import annotations
@@ -85,7 +95,8 @@ ACCELERATION, POSITION_POSITION, FORCE_POSITION, FOUR_CHANNEL = range(len(ARCHIT
 # velocity command does not move: its waves would reflect at both ends without loss.
 WAVE_ARCHITECTURES = ("position-position",)
 # four-channel: the acceleration estimate's cut-off is g_a = this / (m_n (1 + kappa)) (see
-# the module docstring): 30 rad/s for the 0.3 kg devices unscaled
+# the module docstring): 30 rad/s for the 0.3 kg devices unscaled, unless
+# ChannelParams.accel_cutoff_radps sets it (core.params.SimParams.accel_cutoff_in_use_radps)
 ACCEL_DAMPING_NSPM = 18.0
 
 

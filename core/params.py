@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
-from .architectures import ARCHITECTURES, WAVE_ARCHITECTURES
+from .architectures import ACCEL_DAMPING_NSPM, ARCHITECTURES, WAVE_ARCHITECTURES
 from .channel import CAPACITY_STEPS
 from .controller import FORCE_CONTROL_MODES, scaled_sigmas
 from .filters import YANK_SOURCES, check_alpha_beta_gamma
@@ -326,6 +326,17 @@ class ChannelParams(_Rules):
     position_scale, force_scale: the slave follows position_scale x_m; the operator feels
     force_scale times the slave's force (core.controller says how eqs. 31-33 change).
     Wave mode needs both scales 1 (a scaled wave channel is not passive).
+    accel_cutoff_radps: four-channel only, the cut-off g_a [rad/s] of each side's estimate
+    of the other side's acceleration, a first-order lag on the difference of the velocity
+    it receives, a' = g_a s/(s + g_a) v' (core.architectures.lag_derivative). 0, the
+    default, takes the rule of core.architectures, g_a = 18 N s/m / (m_n,m (1 + kappa))
+    (kappa = position_scale force_scale; 30 rad/s for the 0.3 kg devices unscaled): the
+    largest that keeps a spring contact Routh-stable for the hand's 20 N s/m. Otherwise
+    0 < g_a < pi/T. The estimate's lag is what the operator feels of the devices' mass,
+    Z_t = Z_e + m_n (1 + kappa) s^2 / (s + g_a) (delay-free, nominal plants): a higher
+    g_a widens the band where Z_t is Z_e, and loses stability on stiff contacts for an
+    operator of damping D once g_a > D / (m_n (1 + kappa)) (Lawrence's trade).
+    ``SimParams.accel_cutoff_in_use_radps`` is the value the kernel uses.
     """
 
     delay_s: float = 0.0
@@ -337,14 +348,17 @@ class ChannelParams(_Rules):
     wave_impedance: float = 20.0
     position_scale: float = 1.0
     force_scale: float = 1.0
+    accel_cutoff_radps: float = 0.0
 
-    RULES: ClassVar = {"nonneg": ("delay_s", "jitter_s"),
+    RULES: ClassVar = {"nonneg": ("delay_s", "jitter_s", "accel_cutoff_radps"),
                        "positive": ("wave_impedance", "position_scale", "force_scale"),
                        "finite": ("loss",)}
     CHOICES: ClassVar = {"architecture": ARCHITECTURES, "passivity": PASSIVITY_MODES}
-    OUTER: ClassVar = {"loss": {"ge": 0.0, "le": 1.0}, "seed": {"ge": 0, "lt": 2 ** 63}}
+    OUTER: ClassVar = {"loss": {"ge": 0.0, "le": 1.0}, "seed": {"ge": 0, "lt": 2 ** 63},
+                       "accel_cutoff_radps": {"ge": 0.0, "lt": math.pi / CONTROL_PERIOD_S}}
 
     def _check(self):
+        _below_nyquist(self, "accel_cutoff_radps", CONTROL_PERIOD_S)
         if not 0.0 <= self.loss <= 1.0:
             raise ValueError(f"loss={self.loss!r}: must be a probability in [0, 1]")
         sd = self.seed
@@ -408,7 +422,8 @@ class SimParams:
         if self.T_s != CONTROL_PERIOD_S:
             for obj, n in ((self.observers, "g_dis_radps"), (self.observers, "g_reac_radps"),
                            (self.filter, "lp_cutoff_radps"), (self.master, "velocity_cutoff_radps"),
-                           (self.slave, "velocity_cutoff_radps"), (self.robot, "velocity_cutoff_radps")):
+                           (self.slave, "velocity_cutoff_radps"), (self.robot, "velocity_cutoff_radps"),
+                           (self.channel, "accel_cutoff_radps")):
                 _below_nyquist(obj, n, self.T_s)
         self.channel.check_capacity(self.T_s)
         if self.operator.hammer_period_s < 2.0 * self.T_s:
@@ -458,6 +473,16 @@ class SimParams:
                     f"{name}={k!r}: a {mass:g} kg plant on it has omega*dt = {w_dt:.2f} with "
                     f"substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1 and "
                     f"damping*dt/m <= 1: raise substeps or lower the stiffness")
+
+    @property
+    def accel_cutoff_in_use_radps(self) -> float:
+        """The four-channel's acceleration-estimate cut-off g_a [rad/s] the kernel uses:
+        ``channel.accel_cutoff_radps`` if set (> 0), else core.architectures' rule
+        g_a = ACCEL_DAMPING_NSPM / (m_n,m (1 + kappa)), kappa = position_scale force_scale."""
+        ch = self.channel
+        if ch.accel_cutoff_radps > 0.0:
+            return ch.accel_cutoff_radps
+        return ACCEL_DAMPING_NSPM / (self.master.mass_n_kg * (1.0 + ch.position_scale * ch.force_scale))
 
     # -- flat names -------------------------------------------------------------------
     def to_dict(self) -> dict:

@@ -33,7 +33,6 @@ import math
 
 import numpy as np
 
-from .architectures import ACCEL_DAMPING_NSPM
 from .channel import N_COLS, N_SLOTS, steps
 from .controller import scaled_sigmas
 from .environments import ENVIRONMENTS
@@ -238,7 +237,7 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["e_m2s"], d["e_s2m"] = ap / af, af / ap
     d["pp_m"], d["pp_s"] = kappa / (1.0 + kappa), 1.0 / (1.0 + kappa)
     d["sqrt_2b"] = math.sqrt(2.0 * ch.wave_impedance)
-    d["a_acc"] = 1.0 - math.exp(-ACCEL_DAMPING_NSPM / (params.master.mass_n_kg * (1.0 + kappa)) * T)
+    d["a_acc"] = 1.0 - math.exp(-params.accel_cutoff_in_use_radps * T)
     flat = P.view(F8)
     if not np.all(np.isfinite(flat[_FLOAT_SLOTS_P])):  # e.g. kappa * k_es,n overflowing
         bad = [p for p in _float_paths(PARAMS) if not math.isfinite(flat[flat_index(PARAMS, p)])]
