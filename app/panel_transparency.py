@@ -126,6 +126,31 @@ def critical_text(c: float) -> str:
             "stable for every delay" if math.isinf(c) else f"{1e3 * c:.2f} ms")
 
 
+def four_channel_limit_text(tr, kappa: float = 1.0) -> str:
+    """The sentence the tab adds for the four-channel: the limit its acceleration estimate
+    sets (core.architectures), from the computed result ``tr`` (a core.transparency
+    Transparency; ``kappa`` = position_scale force_scale of its params): the estimate's
+    cut-off g_a, and the frequency below which |Z_t| is within 1 dB of |kappa Z_e|
+    (Transparency.band_edge_hz) or, in free space, the mass the operator feels above g_a,
+    Z_t = m_n (1 + kappa) s^2/(s + g_a) (core.transparency.four_channel_closed_form).
+    "" for the other architectures."""
+    g = tr.accel_cutoff_radps
+    if tr.architecture != "four-channel" or not math.isfinite(g):
+        return ""
+    head = (f"The four-channel's acceleration estimate, a lag of g_a = {g:.3g} rad/s "
+            f"({g / (2 * math.pi):.2g} Hz; `channel.accel_cutoff_radps`), hides the devices' mass "
+            "only below g_a: ")
+    if tr.environment.kind == "free":
+        return head + "in free space the operator feels it rise as Z_t = m s^2/(s + g_a) above it."
+    edge = tr.band_edge_hz(1.0, kappa)
+    f = tr.frequencies_hz
+    if math.isnan(edge):
+        return head + f"|Z_t| is more than 1 dB from |Z_e| already at {f[0]:.3g} Hz here."
+    if math.isinf(edge):
+        return head + f"|Z_t| is within 1 dB of |Z_e| up to {f[-1]:.3g} Hz here, the whole chart."
+    return head + f"|Z_t| is within 1 dB of |Z_e| below {edge:.3g} Hz here."
+
+
 def _with_marker(points: tuple, atlas: Atlas) -> tuple:
     """The curve's points with the marker's own (k, critical delay) when k is one of the
     curve's stiffnesses (the curve lane leaves that one to the marker), sorted by k."""
@@ -378,6 +403,7 @@ class TransparencyTab:
                 scales={"x": log_x, "y": uplot.Scale(distr=3, log=10)}, aspect=1.8)
             self.atlas_md = gui.add_markdown("")
         self._key = None
+        self._asked = {}  # request number -> the params it was made with
         self._drawn_bode = self._drawn_atlas = None
 
     def request_if_changed(self) -> None:
@@ -389,7 +415,9 @@ class TransparencyTab:
             return
         self._key = key
         k = env.stiffness_Npm if env.kind != "free" else v.params.environment.wall_stiffness_Npm
-        self.worker.submit(v.params, env, k)
+        request = self.worker.submit(v.params, env, k)
+        self._asked = {r: p for r, p in self._asked.items() if r > request - 8}  # those in flight
+        self._asked[request] = v.params
 
     def update(self) -> None:
         """Request if needed, then draw whatever newer result the worker has."""
@@ -409,6 +437,10 @@ class TransparencyTab:
                 f"absolutely stable (Llewellyn) at {b.stable} of {len(f)} frequencies; "
                 f"{'linearisation ok' if tr.ok else 'linearisation FAILED: NaN'}; "
                 f"updated {1e3 * b.latency_s:.0f} ms after the change")
+            ch = (self._asked.get(b.request) or self.runner.view.params).channel
+            limit = four_channel_limit_text(tr, ch.position_scale * ch.force_scale)
+            if limit:
+                self.status.content += "\n\n" + limit
         a = self.worker.atlas
         if a is not None and a is not self._drawn_atlas:
             self._drawn_atlas = a

@@ -64,7 +64,7 @@ def agreement_rows(params=None) -> list[dict]:
                 "max_db": _f(float(np.max(db[above]))) if above.any() else None,
                 "max_deg": _f(float(np.max(deg[above]))) if above.any() else None,
                 "ok": bool(tr.ok), "fault": m.fault, "contact_lost": m.contact_lost,
-                "residual": tr.residual})
+                "residual": tr.residual, "accel_cutoff_radps": _f(tr.accel_cutoff_radps)})
     return rows
 
 
@@ -216,6 +216,31 @@ def _delay(v) -> float:
     return math.nan if v is None else float(v)
 
 
+def four_channel_limit(rows, wall) -> list[str]:
+    """The paragraph on the four-channel's transparency limit, from its delay-free row: the
+    acceleration estimate's cut-off g_a and the frequency below which the model's |Z_t| is
+    within 1 dB of |Z_e| on the check wall (core.transparency.band_edge_hz on the dense
+    curve). Nothing for results saved before the row carried g_a."""
+    from core.transparency import band_edge_hz
+
+    r = next((r for r in rows if r["architecture"] == "four-channel" and r["delay_s"] == 0), None)
+    if r is None or r.get("accel_cutoff_radps") is None:
+        return []
+    g = r["accel_cutoff_radps"]
+    f = np.array(r["dense_hz"])
+    err = np.array(r["dense_db"], float) - np.array(r["dense_Z_e_db"], float)
+    edge = band_edge_hz(f, err, 1.0)
+    where = (f"below {edge:.3g} Hz" if math.isfinite(edge) else
+             f"up to {f[-1]:g} Hz, the whole curve" if math.isinf(edge) else
+             f"at no frequency from {f[0]:g} Hz")
+    return [f"The four-channel's transparency is limited by its acceleration estimate "
+            f"(core.architectures), a lag of g_a = {g:.3g} rad/s ({g / (2 * math.pi):.2g} Hz, "
+            f"`channel.accel_cutoff_radps`): the devices' mass is hidden only below g_a, "
+            f"Z_t = Z_e + 2 m_n s^2/(s + g_a) without delay, and on this "
+            f"{wall['wall_stiffness_Npm']:g} N/m wall |Z_t| is within 1 dB of |Z_e| {where}. A higher g_a "
+            "widens that band and narrows the stiffness range the hand holds stably.", ""]
+
+
 def markdown(R: dict) -> str:
     """The section's markdown from its results (every number from ``R``)."""
     rows = R["agreement"]
@@ -246,7 +271,9 @@ def markdown(R: dict) -> str:
         L.append(f"| {r['architecture']} | {1e3 * r['delay_s']:g} | {r['n_above']} of {len(r['counts'])} | "
                  f"{r['max_db']:.2f} | {r['max_deg']:.2f} | {min(r['counts']):.1f} |")
     L += ["", f"Worst over every architecture and both delays: {worst_db:.2f} dB and {worst_deg:.2f} degrees "
-          "(tolerance 1 dB, 5 degrees).", "", f"![Z_t model against simulation]({R['png'][0]})", ""]
+          "(tolerance 1 dB, 5 degrees).", ""]
+    L += four_channel_limit(rows, wall)
+    L += [f"![Z_t model against simulation]({R['png'][0]})", ""]
     # the atlas
     atlas = R["atlas"]
     delays = R["atlas_delays_s"]

@@ -279,11 +279,13 @@ class Transparency:
     environment's impedance, Z_t: the transmitted impedance (operator force over master
     velocity, both + in +x) [N s/m]; llewellyn: absolute stability per frequency (bool),
     eta: Llewellyn's parameter; environment: the Environment; architecture,
-    force_control, delay_s: the loop (delay in whole periods); residual: the one-period
-    residual at the linearisation point (an equilibrium: rounding, ~1e-16); condition: the
-    largest condition number of the frequency response's solves, per frequency; ok: the
-    linearisation worked (residual <= MAX_RESIDUAL, every condition <= MAX_CONDITION; rows
-    beyond it are NaN); notes: what the linearisation left out.
+    force_control, delay_s: the loop (delay in whole periods); accel_cutoff_radps: the
+    four-channel's acceleration-estimate cut-off g_a in use (NaN for the others);
+    residual: the one-period residual at the linearisation point (an equilibrium:
+    rounding, ~1e-16); condition: the largest condition number of the frequency
+    response's solves, per frequency; ok: the linearisation worked (residual <=
+    MAX_RESIDUAL, every condition <= MAX_CONDITION; rows beyond it are NaN); notes: what
+    the linearisation left out.
     """
 
     frequencies_hz: np.ndarray
@@ -301,6 +303,15 @@ class Transparency:
     ok: bool
     notes: tuple[str, ...] = ()
     Y: np.ndarray = field(repr=False, default=None)
+    accel_cutoff_radps: float = math.nan
+
+    def band_edge_hz(self, tol_db: float = 1.0, scale: float = 1.0) -> float:
+        """The frequency [Hz] below which |Z_t| is within ``tol_db`` of |scale Z_e| at every
+        computed frequency (:func:`band_edge_hz`; ``scale``: kappa = position_scale
+        force_scale, the ideal Z_t = kappa Z_e of a scaled teleoperator)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            err = self.magnitude_db("Z_t") - self.magnitude_db("Z_e") - 20.0 * math.log10(scale)
+        return band_edge_hz(self.frequencies_hz, err, tol_db)
 
     def magnitude_db(self, which: str = "Z_t") -> np.ndarray:
         """20 log10 |Z| [dB re 1 N s/m] of "Z_t" or "Z_e"."""
@@ -329,6 +340,45 @@ class Transparency:
                 "max_condition": (float(np.nanmax(self.condition))
                                   if np.any(np.isfinite(self.condition)) else None),
                 "notes": list(self.notes)}
+
+
+def band_edge_hz(frequencies_hz, error_db, tol_db: float = 1.0) -> float:
+    """The band of transparency: the frequency [Hz] where |error_db| (20 log10 |Z_t| / |Z_e|
+    per frequency, the grid increasing) first exceeds ``tol_db``, interpolated linearly in
+    log f between the grid points around the crossing. inf: within it over the whole grid;
+    NaN: not within it at the lowest frequency, or no finite error there (free space)."""
+    f = np.asarray(frequencies_hz, float)
+    e = np.abs(np.asarray(error_db, float))
+    if not np.isfinite(e[0]) or e[0] > tol_db:
+        return math.nan
+    out = np.nonzero(~(e <= tol_db))[0]
+    if out.size == 0:
+        return math.inf
+    i = int(out[0])
+    if not np.isfinite(e[i]):
+        return float(f[i - 1])
+    u = (tol_db - e[i - 1]) / (e[i] - e[i - 1])
+    return float(np.exp(np.log(f[i - 1]) + u * (np.log(f[i]) - np.log(f[i - 1]))))
+
+
+def four_channel_closed_form(params, frequencies_hz, environment="spring") -> np.ndarray:
+    """The four-channel's transmitted impedance with exact plants and no delay, its only
+    imperfection the acceleration estimate's lag (core.architectures): the common motion
+    obeys m_n (1 + kappa) s/(s + g_a) s x = F_h - alpha_f F_e, so
+
+        Z_t(s) = kappa Z_e(s) + m_n,m (1 + kappa) s^2 / (s + g_a),   s = j 2 pi f
+
+    [N s/m] at ``frequencies_hz``, with g_a = ``params.accel_cutoff_in_use_radps``,
+    kappa = position_scale force_scale and Z_e of ``environment`` (:func:`environment_of`).
+    Unscaled (kappa = 1, 0.3 kg) that is Z_e + 0.6 s^2/(s + g_a): within 1 dB of a 1000 N/m
+    spring below ~3.8 Hz at the default 30 rad/s, ~12 Hz at 300 rad/s."""
+    ch = params.channel
+    kappa = ch.position_scale * ch.force_scale
+    w = 2.0 * math.pi * np.asarray(frequencies_hz, float)
+    s = 1j * w
+    g = params.accel_cutoff_in_use_radps
+    return (kappa * environment_of(params, environment).impedance(w)
+            + params.master.mass_n_kg * (1.0 + kappa) * s * s / (s + g))
 
 
 def frequency_grid(lo_hz: float = 0.5, hi_hz: float = 1000.0, n: int = 200) -> np.ndarray:
@@ -368,4 +418,6 @@ def transparency(params, frequencies=None, environment="wall", port: TwoPort | N
                         eta=llewellyn_eta(H), environment=env, architecture=params.channel.architecture,
                         force_control=params.controller.force_control,
                         delay_s=port.delay_steps * params.T_s, residual=port.residual, condition=cond,
-                        ok=ok, notes=port.notes, Y=Y)
+                        ok=ok, notes=port.notes, Y=Y,
+                        accel_cutoff_radps=(params.accel_cutoff_in_use_radps
+                                            if params.channel.architecture == "four-channel" else math.nan))
