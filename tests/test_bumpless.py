@@ -13,7 +13,8 @@ DRAG = 4000  # 0.4 s of the drag scenario: the hand target steps +20 mm at 0.1 s
 EVERY = 10  # a no-op set_params every millisecond
 
 CASES = [(arch, pas, delay, scale) for arch in core.ARCHITECTURES for pas in ("off", "tdpa")
-         for delay in (0.0, 0.005) for scale in (1.0, 1.5)]
+         for delay in (0.0, 0.005) for scale in (1.0, 1.5)
+         if pas == "off" or arch in core.architectures.TDPA_ARCHITECTURES]
 CASES += [("position-position", "wave", delay, 1.0) for delay in (0.0, 0.005)]
 
 
