@@ -486,33 +486,48 @@ def lag_table(delays=(0.0, 0.005, 0.02, 0.05, 0.1), architectures=None, duration
     return out
 
 
-def passivity_runs(delay_s: float = 0.02, scenario: str = "wall", duration: float = 4.0, params=None) -> dict:
-    """The paper's scheme at a delay where it is unstable, without and with TDPA: each run's
-    samples and its figures over the last second: the slave force's spread (std), the
-    lowest observer reading, the force tracking error |mean(f_m + f_s)| (absolute and
-    relative to the operator's |mean f_m|), the position error, and the same for the
-    delay-free loop (the transparency TDPA gives up)."""
-    from .passivity import TOLERANCE_J
+def _tdpa_figures(r, n: int, limit_N: float) -> dict:
+    """The TDPA figures of one run: over the last n samples the slave force's spread, the
+    force tracking error |mean(f_m + f_s)| (absolute and relative to the operator's
+    |mean f_m|), the position error, the share of samples with the slave's command at its
+    limit; over the run, the lowest observer reading and the share of samples below zero
+    after the first contact (all of it without contact)."""
+    fm, fs = r.f_m[-n:], r.f_s[-n:]
+    touch = np.nonzero(np.abs(r.f_env) > 0.1)[0]
+    after = r.channel_energy[int(touch[0]):] if len(touch) else r.channel_energy
+    return {
+        "std_f_s_N": float(np.std(fs)), "min_channel_energy_J": float(np.min(r.channel_energy)),
+        "below_zero_pct": float(100.0 * np.mean(after < 0.0)),
+        "force_error_N": float(abs(np.mean(fm + fs))),
+        "force_error_pct": float(100.0 * abs(np.mean(fm + fs)) / abs(np.mean(fm))) if np.mean(fm) else 0.0,
+        "position_error_m": float(np.mean(r.x_m[-n:] - r.x_s[-n:])),
+        "slave_at_limit_pct": float(100.0 * np.mean(np.abs(r.u_s[-n:]) >= limit_N - 1e-9)),
+        "max_abs_v_s_mps": float(np.max(np.abs(r.v_s[-n:]))), "fault": r.fault,
+    }
+
+
+def passivity_runs(delay_s: float = 0.02, scenario: str = "wall", duration: float = 8.0, params=None,
+                   strong_limit_N: float = 40.0) -> dict:
+    """The paper's scheme at a delay where it is unstable, without and with TDPA (with the
+    actuators of Table I and with ``strong_limit_N`` ones, so a figure that is the force
+    limit shows as one), and the delay-free loop: each run's samples and its figures over
+    the last second (:func:`_tdpa_figures`). The runs last ``duration`` (8 s: the drift
+    the impact leaves takes a few seconds to come back)."""
     from .simulation import simulate
 
     base = params if params is not None else _default_params()
-    runs = {"no delay": simulate(scenario, duration=duration, params=base),
-            "off": simulate(scenario, duration=duration, params=base.replace(delay_s=delay_s)),
-            "tdpa": simulate(scenario, duration=duration, params=base.replace(delay_s=delay_s,
-                                                                               passivity="tdpa"))}
+    strong = base.replace(**{"master.force_limit_N": strong_limit_N, "slave.force_limit_N": strong_limit_N})
+    runs = {"no delay": (base, simulate(scenario, duration=duration, params=base)),
+            "off": (base, simulate(scenario, duration=duration, params=base.replace(delay_s=delay_s))),
+            "tdpa": (base, simulate(scenario, duration=duration,
+                                    params=base.replace(delay_s=delay_s, passivity="tdpa"))),
+            "tdpa, strong motors": (strong, simulate(
+                scenario, duration=duration, params=strong.replace(delay_s=delay_s, passivity="tdpa")))}
     n = int(round(1.0 / base.T_s))
-    figures = {}
-    for k, r in runs.items():
-        fm, fs = r.f_m[-n:], r.f_s[-n:]
-        figures[k] = {
-            "std_f_s_N": float(np.std(fs)), "min_channel_energy_J": float(np.min(r.channel_energy)),
-            "force_error_N": float(abs(np.mean(fm + fs))),
-            "force_error_pct": float(100.0 * abs(np.mean(fm + fs)) / abs(np.mean(fm))),
-            "position_error_m": float(np.mean(r.x_m[-n:] - r.x_s[-n:])),
-            "max_abs_v_s_mps": float(np.max(np.abs(r.v_s[-n:]))), "fault": r.fault,
-        }
-    return {"delay_s": delay_s, "scenario": scenario, "tolerance_J": TOLERANCE_J, "figures": figures,
-            "runs": runs}
+    figures = {k: _tdpa_figures(r, n, p.slave.force_limit_N) for k, (p, r) in runs.items()}
+    return {"delay_s": delay_s, "scenario": scenario, "duration_s": duration,
+            "limit_N": base.slave.force_limit_N, "strong_limit_N": strong_limit_N,
+            "figures": figures, "runs": {k: r for k, (_, r) in runs.items()}}
 
 
 def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring", "wall"),
@@ -541,19 +556,18 @@ def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring"
 
 
 def tdpa_table(delay_s: float = 0.1, architectures=None, contacts=CONTACTS,
-               duration: float = 4.0) -> list[dict]:
-    """Every architecture with TDPA at one delay: the lowest observer reading, the slave
-    force's spread and the force tracking error over the last second."""
+               duration: float = 8.0) -> list[dict]:
+    """Every architecture TDPA applies to (core.architectures.TDPA_ARCHITECTURES) at one
+    delay: the figures of :func:`_tdpa_figures` over the last second."""
+    from .architectures import TDPA_ARCHITECTURES
     from .simulation import simulate
 
     out = []
-    for arch in architectures or ("acceleration", "position-position", "force-position", "four-channel"):
+    for arch in architectures or TDPA_ARCHITECTURES:
         for sc in contacts:
-            r = simulate(sc, duration=duration, params=_default_params(), architecture=arch,
-                         delay_s=delay_s, passivity="tdpa")
-            n = int(round(1.0 / (r.t[1] - r.t[0])))
-            out.append({"architecture": arch, "scenario": sc, "delay_s": delay_s,
-                        "min_channel_energy_J": float(np.min(r.channel_energy)),
-                        "std_f_s_N": float(np.std(r.f_s[-n:])),
-                        "force_error_N": float(abs(np.mean(r.f_m[-n:] + r.f_s[-n:]))), "fault": r.fault})
+            p = _default_params().replace(architecture=arch, delay_s=delay_s, passivity="tdpa")
+            r = simulate(sc, duration=duration, params=p)
+            row = {"architecture": arch, "scenario": sc, "delay_s": delay_s}
+            row.update(_tdpa_figures(r, int(round(1.0 / p.T_s)), p.slave.force_limit_N))
+            out.append(row)
     return out

@@ -91,9 +91,8 @@ from numba import njit
 
 PASSIVITY_MODES = ("off", "tdpa", "wave")
 OFF, TDPA, WAVE = range(len(PASSIVITY_MODES))
-TOLERANCE_J = 5e-3  # the most the observers may read below zero: ~2 ms of a 2 W outflow
 # energy that must gather before it counts as in or out: 200x what one encoder count
-# (500 nm) moves under the actuator's 10 N, 5x below the tolerance. Smaller quanta let a
+# (500 nm) moves under the actuator's 10 N, 5 ms of a 0.2 W outflow. Smaller quanta let a
 # side's small back-and-forth count as output every other sample, and the controller
 # then cancels the DOB's hold of the operator's push step after step: the master is
 # ratcheted forward and the slave presses harder (1e-4 J: 22 %, 1e-3 J: 15-17 % force
