@@ -316,9 +316,14 @@ def linear_critical_delay(loop: BrokenLoop, d_max: int = 20_000, n_grid: int = 4
     best, w = math.inf, math.nan
     cross, peak = _crossings(loop, n_grid)
     for th, mu in cross:
-        d = (np.angle(mu) % (2 * math.pi)) / th
-        if d < best:
-            best, w = float(d), th / loop.T
+        # every eigenvalue on the circle at this frequency: a loop whose two directions
+        # couple only through each other has them in pairs +-mu of equal modulus, and the
+        # bisection's branch may be either
+        mus = np.linalg.eigvals(loop.gain(np.array([th]))[0])
+        for m in mus[np.abs(np.abs(mus) - abs(mu)) < 1e-6]:
+            d = (np.angle(m) % (2 * math.pi)) / th
+            if d < best:
+                best, w = float(d), th / loop.T
     if not math.isfinite(best) or best > d_max:
         return CriticalDelay(math.inf, -1, math.nan, 0, 0, ok0 and loop.converged, loop.converged, peak)
     d_int = max(1, int(math.ceil(best - 1e-9)))
