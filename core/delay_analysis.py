@@ -31,9 +31,14 @@ approximation is involved.
 
 **Nonlinear.** :func:`nonlinear_critical_delay` settles the scenario without delay, then
 for a delay d restarts from that state with a 20 mm/s tap on the slave and judges the
-envelope of the slave force's deviation (:func:`tapped_run`: a limit cycle, or growth
-above the sensors' noise floor, is unstable); delays are doubled until a run is
-unstable, then bisected to one period.
+envelope of |f_s - f_s(start)| over windows against the sensors' noise floor
+(:func:`tapped_run`, :func:`classify`): *decays*, *limit cycle* (a sustained oscillation,
+with its amplitude) or *grows*; only *decays* is stable. Each run lasts several time
+constants of the slowest mode of the linearised loop closed through that delay
+(:func:`slowest_mode`), at most a cap (60 s), and says when the cap cut it. The search
+starts at the linear critical delay and steps away from it by 1, 2, 4, ... periods to a
+bracket, then bisects to one period. :func:`nonlinearity_fractions` gives what the
+linearisation leaves out in each run: actuator saturation, contact loss, end stops.
 """
 
 from __future__ import annotations
@@ -48,6 +53,7 @@ from .channel import AUX, CAPACITY_STEPS, N_COLS, N_SLOTS, F, V, X
 from .kernel import advance
 from .linearize import memory_fields
 from .records import LINK, LINK_DIR, STATE, flat_index, new_samples
+from .scenarios import SCENARIOS
 from .simulation import Simulation
 
 # encoders far below any perturbation: floor() would make the map piecewise constant
@@ -333,21 +339,88 @@ def linear_critical_delay(loop: BrokenLoop, d_max: int = 20_000, n_grid: int = 4
     return CriticalDelay(best, d_int, w, below, at, verified, loop.converged, peak)
 
 
-# -- nonlinear --------------------------------------------------------------------------------
+# -- the slowest mode of the loop closed through a delay -------------------------------------
+def closed_loop_matrix(loop: BrokenLoop, d: int) -> np.ndarray:
+    """The state matrix of the loop closed through d periods each way: state
+    [x; s[k-1]; ...; s[k-d]] (the broken loop's memory and d shift registers of the 8
+    packets), x[k+1] = A x[k] + B s[k-d], s[k] = C x[k] + D s[k-d]; for d = 0 the packet
+    is handed over in the same period, r = s = (I - D)^-1 C x. Size n + 8 d."""
+    n, m = loop.A.shape[0], loop.B.shape[1]
+    if d == 0:
+        return loop.A + loop.B @ np.linalg.solve(np.eye(m) - loop.D, loop.C)
+    N = n + m * d
+    M = np.zeros((N, N))
+    M[:n, :n] = loop.A
+    M[:n, N - m:] = loop.B
+    M[n:n + m, :n] = loop.C
+    M[n:n + m, N - m:] = loop.D
+    M[n + m:, n:N - m] = np.eye(m * (d - 1))
+    return M
+
+
 @dataclass
-class NonlinearDelay:
-    """Largest delay found stable and smallest found unstable [periods] (-1: none found
-    up to d_max), the noise floor [N] and every run tried: {d: tapped_run(...)}."""
+class SlowMode:
+    """The closed-loop root nearest the unit circle at a delay of d periods each way:
+    z, its rate sigma = ln|z| / T [1/s] (negative: decays), time constant tau = -1/sigma
+    [s] (inf if sigma >= 0) and how it was found ("eig": the eigenvalues of
+    :func:`closed_loop_matrix`; "count": root counts on circles, see
+    :func:`slowest_mode`)."""
 
-    stable: int
-    unstable: int
-    noise: float
-    runs: dict
+    z: complex
+    sigma_1ps: float
+    tau_s: float
+    method: str
 
-    @property
-    def bracket(self) -> tuple[int, int]:
-        """(last stable, first unstable) delay in control periods."""
-        return self.stable, self.unstable
+
+def slowest_mode(loop: BrokenLoop, d: int, n_max: int = 400, sigma_min_1ps: float = 50.0,
+                 sigma_tol: float = 1.15, enough_1ps: float = 0.0) -> SlowMode:
+    """The closed-loop mode nearest the unit circle with d periods of delay each way.
+
+    Up to n_max states (n + 8 d) the eigenvalues of :func:`closed_loop_matrix` give it
+    exactly. Beyond, its rate sigma = ln|z| / T [1/s] is bracketed by root counts: the
+    number of roots of det(zI - A - z^-d B C) = 0 outside the circle |z| = exp(sigma T)
+    (:func:`unstable_roots` on that circle: the argument principle) is >= 1 exactly when
+    the slowest mode's rate exceeds sigma; geometric bisection of sigma in
+    [-sigma_min_1ps, 0) to a factor sigma_tol. A loop with a root outside the unit circle
+    gives sigma = +inf (it grows; no time constant); one whose every mode is faster than
+    sigma_min_1ps gives -sigma_min_1ps. z is then exp(sigma T) on the real axis (the count
+    gives the modulus, not the frequency)."""
+    T = loop.T
+    n = loop.A.shape[0]
+    if n + loop.B.shape[1] * d <= n_max:
+        lam = np.linalg.eigvals(closed_loop_matrix(loop, d))
+        return _slow(complex(lam[int(np.argmax(np.abs(lam)))]), T, "eig")
+
+    def outside(sigma):
+        return unstable_roots(loop, d, rho=math.exp(sigma * T) * (1.0 + 1e-10))[0] > 0
+
+    if outside(0.0):
+        return SlowMode(complex(math.nan), math.inf, math.inf, "count")
+    if not outside(-sigma_min_1ps):
+        return _slow(complex(math.exp(-sigma_min_1ps * T)), T, "count")
+    # |sigma| bracket: a mode slower than -hi_s exists, none slower than -lo_s
+    hi_s, lo_s = sigma_min_1ps, max(1e-3, enough_1ps)
+    if outside(-lo_s):
+        return _slow(complex(math.exp(-lo_s * T)), T, "count (bound)" if enough_1ps > 0 else "count")
+    while hi_s / lo_s > sigma_tol:
+        mid = math.sqrt(hi_s * lo_s)
+        if outside(-mid):
+            hi_s = mid
+        else:
+            lo_s = mid
+    sigma = -math.sqrt(hi_s * lo_s)
+    return _slow(complex(math.exp(sigma * T)), T, "count")
+
+
+def _slow(z: complex, T: float, method: str) -> SlowMode:
+    sigma = math.log(abs(z)) / T if abs(z) > 0 else -math.inf
+    return SlowMode(complex(z), sigma, -1.0 / sigma if sigma < 0 else math.inf, method)
+
+
+# -- nonlinear --------------------------------------------------------------------------------
+OUTCOMES = ("decays", "limit cycle", "grows")
+FLOOR_FACTOR = 2.5   # an envelope below this many noise floors is the noise itself
+STEADY_TOL = 0.25    # envelope change between the last two segments that still counts as steady
 
 
 def settled(params, scenario, settle_s: float = 3.0) -> np.ndarray:
@@ -359,9 +432,49 @@ def settled(params, scenario, settle_s: float = 3.0) -> np.ndarray:
     return sim.snapshot()
 
 
-def _envelope(dev, n_win):
+def window_envelope(dev, n_win: int) -> np.ndarray:
+    """a_i = max |dev| over consecutive windows of n_win samples (the incomplete last
+    window dropped)."""
+    dev = np.abs(np.asarray(dev, float))
     k = len(dev) // n_win
-    return np.array([float(np.max(dev[i * n_win:(i + 1) * n_win])) for i in range(k)])
+    return dev[:k * n_win].reshape(k, n_win).max(axis=1) if k else np.zeros(0)
+
+
+def classify(dev_N, T_s: float, noise_N: float, window_s: float = 0.25) -> dict:
+    """The verdict on a deviation signal dev (f_s - f_s(start) of a tapped run) [N].
+
+    With a_i the envelope over windows of ``window_s`` (:func:`window_envelope`), the last
+    fifth of the windows (at least two) the tail and the middle fifth (two fifths
+    earlier) the reference, A = median(tail) and A' = median(reference), the noise floor n:
+
+    - *decays* if A <= FLOOR_FACTOR n (back at the noise floor: ``settled``), or if
+      (A - n) / (A' - n) < 1 / (1 + STEADY_TOL) (still shrinking: decaying, not settled);
+    - *grows* if (A - n) / (A' - n) > 1 + STEADY_TOL;
+    - otherwise *limit cycle*: a sustained oscillation of amplitude A, above the floor.
+
+    The noise floor is taken off before the ratio because an envelope measures signal
+    plus noise. The rate (ln of that ratio over the two segments' distance, 1/s) is reported,
+    never used for the sign. Returns {outcome, amplitude_N, first_N, ratio, rate_1ps,
+    settled, windows}."""
+    n_win = max(1, int(round(window_s / T_s)))
+    a = window_envelope(dev_N, n_win)
+    if len(a) < 6:
+        raise ValueError(f"{len(a)} windows of {window_s} s: the run is too short to judge")
+    seg = max(2, len(a) // 5)
+    A, Ap = float(np.median(a[-seg:])), float(np.median(a[-3 * seg:-2 * seg]))
+    ratio = (A - noise_N) / (Ap - noise_N) if Ap > noise_N else (math.inf if A > noise_N else 1.0)
+    span_s = 2 * seg * n_win * T_s
+    rate = math.log(ratio) / span_s if 0 < ratio < math.inf else math.copysign(math.inf, ratio - 1)
+    if A <= FLOOR_FACTOR * noise_N:
+        outcome, steady = "decays", True
+    elif ratio < 1.0 / (1.0 + STEADY_TOL):
+        outcome, steady = "decays", False
+    elif ratio > 1.0 + STEADY_TOL:
+        outcome, steady = "grows", False
+    else:
+        outcome, steady = "limit cycle", True
+    return {"outcome": outcome, "amplitude_N": A, "first_N": float(a[0]), "ratio": float(ratio),
+            "rate_1ps": float(rate), "settled": steady, "windows": len(a)}
 
 
 def noise_floor(params, scenario, S0, seconds: float = 1.0) -> float:
@@ -380,52 +493,196 @@ def noise_floor(params, scenario, S0, seconds: float = 1.0) -> float:
     return max(count, float(np.max(np.abs(r.f_s - f0))) if len(r) else math.inf)
 
 
-def tapped_run(params, scenario, S0, d: int, noise: float = 0.0, run_s: float | None = None,
-               tap_mps: float = 0.02):
-    """Restart from state S0 with d periods of delay each way and a tap on the slave
-    (its velocity changed by tap_mps). The envelope a_i of |f_s - f_s(start)| over 0.25 s
-    windows decides: unstable if the guard fired, if the last window still holds half of
-    the first (a limit cycle), or if the envelope grows over the second half of the run
-    (log-linear slope >= 0) and ends above 2.5 times the noise floor. Returns (unstable,
-    first, last window's envelope [N], slope [1/s]). The run lasts run_s, by default
-    3 s + 6 delays (a few round trips even of the longest delays)."""
+def nonlinearity_fractions(r, params, start: int = 0) -> dict:
+    """What the linearisation leaves out, as fractions of the samples of run ``r`` from
+    index ``start`` on: ``saturation_s`` / ``saturation_m``: the slave's / master's motor
+    command at its force limit (|u| >= force_limit_N); ``contact_loss``: the
+    environment's force exactly zero (the slave off the wall or the spring);
+    ``end_stop``: the master or the slave beyond its x_min_m / x_max_m."""
+    def at_limit(u, lim):
+        return float(np.mean(np.abs(u[start:]) >= lim * (1.0 - 1e-9)))
+
+    m, s = params.master, params.slave
+    xm, xs = r.x_m[start:], r.x_s[start:]
+    stop = (xm > m.x_max_m) | (xm < m.x_min_m) | (xs > s.x_max_m) | (xs < s.x_min_m)
+    return {"saturation_s": at_limit(r.u_s, s.force_limit_N),
+            "saturation_m": at_limit(r.u_m, m.force_limit_N),
+            "contact_loss": float(np.mean(r.f_env[start:] == 0.0)), "end_stop": float(np.mean(stop))}
+
+
+NONLINEARITIES = (("saturation_s", "the slave's actuator saturation"),
+                  ("saturation_m", "the master's actuator saturation"),
+                  ("contact_loss", "contact loss"), ("end_stop", "the end stop"))
+
+
+@dataclass
+class Verdict:
+    """A tapped run's verdict (:func:`tapped_run`): ``outcome`` one of OUTCOMES,
+    ``amplitude_N`` the tail's envelope A of |f_s - f_s(start)| and ``first_N`` the first
+    window's, ``ratio`` / ``rate_1ps`` the tail's change from the middle of the run (noise
+    taken off), ``settled`` (decays: back at the floor; limit cycle: steady), the run's
+    length ``run_s``, ``capped`` (the length the slowest linear mode asked for was cut at
+    the cap), the mode ``tau_s`` it was sized on, the guard's ``fault`` and the
+    :func:`nonlinearity_fractions` of the run's second half."""
+
+    d: int
+    outcome: str
+    amplitude_N: float
+    first_N: float
+    noise_N: float
+    ratio: float
+    rate_1ps: float
+    settled: bool
+    run_s: float
+    capped: bool
+    tau_s: float
+    fault: str
+    fractions: dict
+
+    @property
+    def stable(self) -> bool:
+        """Only a decaying run is stable: a limit cycle is not."""
+        return self.outcome == "decays"
+
+    def text(self) -> str:
+        """The verdict in words, e.g. "limit cycle, amplitude 5.3 N (20x the noise floor)"."""
+        if self.fault:
+            return f"grows (guard: {self.fault} after {self.run_s:.3g} s)"
+        if self.outcome == "limit cycle":
+            return (f"limit cycle, amplitude {self.amplitude_N:.2g} N "
+                    f"({self.amplitude_N / self.noise_N:.0f}x the noise floor)")
+        if self.outcome == "grows":
+            return f"grows ({self.amplitude_N:.2g} N at {self.run_s:.3g} s, still growing)"
+        if self.settled:
+            return f"decays (to the noise floor within {self.run_s:.3g} s)"
+        how = f"marginal, did not settle within {self.run_s:.3g} s" if self.capped else \
+            f"decaying, not settled within {self.run_s:.3g} s"
+        return f"decays ({how}: {self.amplitude_N:.2g} N left, rate {self.rate_1ps:.3f} 1/s)"
+
+    def as_dict(self) -> dict:
+        """JSON-ready fields, with the text."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        out["text"] = self.text()
+        return out
+
+
+def run_length(params, d: int, loop: BrokenLoop | None, n_tau: float = 5.0, cap_s: float = 60.0,
+               base_s: float = 4.0) -> tuple[float, bool, float]:
+    """(run length [s], capped, tau [s]) for a tapped run at d periods: n_tau time
+    constants of the slowest linear mode at that delay (:func:`slowest_mode`), at least
+    base_s + 8 delays (growth and a few round trips), at most cap_s."""
     T = params.T_s
-    run_s = 3.0 + 6.0 * d * T if run_s is None else run_s
+    floor_s = base_s + 8.0 * d * T
+    tau = slowest_mode(loop, d, enough_1ps=n_tau / cap_s).tau_s if loop is not None else math.nan
+    want = n_tau * tau if math.isfinite(tau) else floor_s
+    run_s = max(floor_s, want)
+    return min(run_s, max(cap_s, floor_s)), run_s >= max(cap_s, floor_s) and run_s > floor_s, tau
+
+
+def tapped_run(params, scenario, S0, d: int, noise: float = 0.0, run_s: float | None = None,
+               tap_mps: float = 0.02, loop: BrokenLoop | None = None, cap_s: float = 60.0,
+               keep: bool = False):
+    """Restart from state S0 with d periods of delay each way and a tap on the slave
+    (its velocity changed by tap_mps), run it and judge |f_s - f_s(start)| by
+    :func:`classify` over windows of max(0.25 s, 4 delays) (an echo takes two delays).
+    The run lasts run_s if given, else :func:`run_length` from the linearised ``loop``'s
+    slowest mode at that delay. A guard fault is *grows*. Returns a :class:`Verdict`
+    (and the samples, if ``keep``)."""
+    T = params.T_s
+    capped, tau = False, math.nan
+    if run_s is None:
+        run_s, capped, tau = run_length(params, d, loop, cap_s=cap_s)
     n_run = int(round(run_s / T))
     sim = Simulation(params.replace(delay_s=d * T), scenario, buffer=n_run)
     sim.restore(S0)
     f0 = float(sim.record.slave.f)
     sim.record.slave.v += tap_mps
     r = sim.step(n_run)
+    fr = nonlinearity_fractions(r, params, len(r) // 2)
     if r.fault or len(r) < n_run:
-        return True, math.inf, math.inf, math.inf
-    a = _envelope(np.abs(r.f_s - f0), int(round(0.25 / T)))
-    half = a[len(a) // 2:]
-    slope = float(np.polyfit(np.arange(len(half)) * 0.25, np.log(half + 1e-12), 1)[0])
-    unstable = a[-1] >= 0.5 * a[0] or (slope >= 0.0 and a[-1] > 2.5 * noise)
-    return bool(unstable), float(a[0]), float(a[-1]), slope
+        v = Verdict(d, "grows", math.inf, math.inf, noise, math.inf, math.inf, False, len(r) * T, capped,
+                    tau, r.fault or "stopped", fr)
+    else:
+        c = classify(r.f_s - f0, T, noise, window_s=max(0.25, 4 * d * T))
+        v = Verdict(d, c["outcome"], c["amplitude_N"], c["first_N"], noise, c["ratio"], c["rate_1ps"],
+                    c["settled"], run_s, capped, tau, "", fr)
+    return (v, r) if keep else v
 
 
-def nonlinear_critical_delay(params, scenario, d_max: int = CAPACITY_STEPS,
-                             settle_s: float = 3.0) -> NonlinearDelay:
-    """The first integer delay (periods each way) at which the tapped contact does not
-    settle: delays 0, 1, 2, 4, ... (and d_max) until one is unstable, then bisection to
-    one period. ``unstable`` is -1 if every delay up to d_max settled."""
+@dataclass
+class NonlinearDelay:
+    """Largest delay found stable and smallest found not stable [periods] (-1: none
+    found in [0, d_max]), the noise floor [N] and every run tried: {d: Verdict}."""
+
+    stable: int
+    unstable: int
+    noise: float
+    runs: dict
+
+    @property
+    def bracket(self) -> tuple[int, int]:
+        """(last stable, first unstable) delay in control periods."""
+        return self.stable, self.unstable
+
+    @property
+    def first_unstable(self) -> Verdict | None:
+        """The verdict at the first delay that does not decay (None if every one did)."""
+        return self.runs.get(self.unstable)
+
+    @property
+    def last_stable(self) -> Verdict | None:
+        """The verdict at the last delay that decays (None if none did)."""
+        return self.runs.get(self.stable)
+
+
+def nonlinear_critical_delay(params, scenario, d_max: int = CAPACITY_STEPS, settle_s: float = 3.0,
+                             loop: BrokenLoop | None = None, start: int | None = None,
+                             cap_s: float = 60.0) -> NonlinearDelay:
+    """The first integer delay (periods each way) whose tapped run does not decay
+    (:func:`tapped_run`: a limit cycle counts as not stable).
+
+    The search starts at the linear critical delay (``start``; by default
+    :func:`linear_critical_delay` of ``loop``, d_max when it finds none) and assumes one
+    boundary: from a run that decays it steps up by 1, 2, 4, ... periods until one does
+    not (or d_max decays: ``unstable`` = -1); from one that does not it steps down the
+    same way until one decays (or 0 does not: ``stable`` = -1); then bisection to one
+    period. No delay is run twice. Each run lasts several time constants of the
+    linearised loop's slowest mode at its delay (:func:`run_length`, at most cap_s)."""
+    loop = loop if loop is not None else broken_loop(params, scenario)
+    if start is None:
+        lin = linear_critical_delay(loop)
+        start = lin.d_int if lin.d_int >= 0 else d_max
+    start = int(min(max(start, 0), d_max))
     S0 = settled(params, scenario, settle_s)
     noise = noise_floor(params, scenario, S0)
     runs = {}
 
     def bad(d):
-        runs[d] = tapped_run(params, scenario, S0, d, noise)
-        return runs[d][0]
+        if d not in runs:
+            runs[d] = tapped_run(params, scenario, S0, d, noise, loop=loop, cap_s=cap_s)
+        return not runs[d].stable
 
-    if bad(0):
-        return NonlinearDelay(-1, 0, noise, runs)
-    lo, hi = 0, 1
-    while not bad(hi):
-        if hi == d_max:
-            return NonlinearDelay(d_max, -1, noise, runs)
-        lo, hi = hi, min(2 * hi, d_max)
+    step = 1
+    if bad(start):
+        hi = start
+        while True:
+            if hi == 0:
+                return NonlinearDelay(-1, 0, noise, runs)
+            cand = max(0, hi - step)
+            if not bad(cand):
+                lo = cand
+                break
+            hi, step = cand, 2 * step
+    else:
+        lo = start
+        while True:
+            if lo == d_max:
+                return NonlinearDelay(d_max, -1, noise, runs)
+            cand = min(d_max, lo + step)
+            if bad(cand):
+                hi = cand
+                break
+            lo, step = cand, 2 * step
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if bad(mid):
@@ -434,25 +691,31 @@ def nonlinear_critical_delay(params, scenario, d_max: int = CAPACITY_STEPS,
             lo = mid
     return NonlinearDelay(lo, hi, noise, runs)
 
-
 # -- the summaries `yanksim reproduce` reports (app.report_delay draws them) ---------------
 CONTACTS = ("spring", "wall")
 ROWS = (("acceleration", "PD"), ("acceleration", "P"), ("position-position", "PD"),
         ("force-position", "PD"), ("four-channel", "PD"))  # force control matters only to the first
 
 
-def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None) -> list[dict]:
+def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None, cap_s: float = 60.0) -> list[dict]:
     """For each (architecture, force control) and contact scenario, passivity off: the
     linear critical delay (:func:`linear_critical_delay`) and the nonlinear one
-    (:func:`nonlinear_critical_delay`), in control periods and seconds."""
+    (:func:`nonlinear_critical_delay`, its search started at the linear one), in control
+    periods and seconds, with the verdicts of the nonlinear runs either side of it
+    (``verdict_unstable``, ``verdict_stable``: :meth:`Verdict.as_dict`, with the
+    :func:`nonlinearity_fractions`), the run at the linear critical delay
+    (``verdict_at_linear``, when it was run) and every run tried (``runs``)."""
     base = params if params is not None else _default_params()
     T = base.T_s
     out = []
     for arch, fc in rows:
         p = base.replace(architecture=arch, force_control=fc, passivity="off")
         for sc in contacts:
-            lin = linear_critical_delay(broken_loop(p, sc))
-            nl = nonlinear_critical_delay(p, sc)
+            loop = broken_loop(p, sc)
+            lin = linear_critical_delay(loop)
+            nl = nonlinear_critical_delay(p, sc, loop=loop, start=lin.d_int if lin.d_int >= 0 else None,
+                                          cap_s=cap_s)
+            at_lin = nl.runs.get(lin.d_int) if lin.d_int >= 0 else None
             out.append({
                 "architecture": arch, "force_control": fc, "scenario": sc,
                 "linear_d_real": lin.d_real, "linear_d_int": lin.d_int,
@@ -461,7 +724,11 @@ def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None) -> list[dict
                 "verified": lin.verified, "converged": lin.converged,
                 "nonlinear_stable": nl.stable, "nonlinear_unstable": nl.unstable,
                 "nonlinear_s": nl.unstable * T if nl.unstable >= 0 else math.inf,
-                "noise_N": nl.noise, "max_delay_s": CAPACITY_STEPS * T,
+                "noise_N": nl.noise, "max_delay_s": CAPACITY_STEPS * T, "cap_s": cap_s,
+                "verdict_unstable": nl.first_unstable.as_dict() if nl.first_unstable else None,
+                "verdict_stable": nl.last_stable.as_dict() if nl.last_stable else None,
+                "verdict_at_linear": at_lin.as_dict() if at_lin else None,
+                "runs": [nl.runs[d].as_dict() for d in sorted(nl.runs)],
             })
     return out
 
@@ -520,28 +787,78 @@ def passivity_runs(delay_s: float = 0.02, scenario: str = "wall", duration: floa
             "runs": runs}
 
 
-def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring", "wall"),
-               duration: float = 4.0, chunk: int = 100) -> list[dict]:
-    """position-position with wave variables over constant delays: the wave channel's
-    lowest energy (it must never be negative), the final position drift x_m - x_s and
-    force error, and whether the run stayed bounded."""
+def wave_drift_prediction(params, force_N: float, delay_s: float, k_c_Npm: float) -> float:
+    """The steady drift x_m - x_s [m] of position-position with wave variables holding a
+    constant contact force F: F / k_c (the slave servo's stretch, k_c its position
+    stiffness) + D F / b (the waves in flight: with the master at rest the slave's
+    command velocity v_sd = (sqrt(2b) u_w - F)/b carries -F/b for the D seconds a wave
+    takes to come back, D = the one-way delay plus the period wave mode adds; b the wave
+    impedance)."""
+    b = params.channel.wave_impedance
+    D = delay_s + params.T_s
+    return force_N / k_c_Npm + D * force_N / b
 
+
+def wave_sweep(delays=(0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5), scenarios=("spring", "wall"),
+               window_s: float = 1.0, min_s: float = 4.0, cap_s: float = 60.0, drift_tol_m: float = 1e-4,
+               force_tol_N: float = 0.01, chunk: int = 100, duration: float | None = None,
+               stop_margin_m: float = 1e-3) -> list[dict]:
+    """position-position with wave variables over constant delays, each run to steady
+    state: windows of max(window_s, 2 delays) (a round trip), settled once, after
+    min_s + 4 delays, the mean drift x_m - x_s of a window differs from the last window's
+    by less than drift_tol_m and its mean slave force and force error (f_m + f_s) by less
+    than force_tol_N; at most cap_s (``settled`` False then). Per run: the wave channel's
+    lowest energy (it must never be negative), the final window's drift, force error and
+    slave force, the drift :func:`wave_drift_prediction` gives for the operator's force
+    (the operator robot's set force constant_force_N, what it holds with the master free;
+    for the hand, the slave force it holds), the run's length, and
+    ``end_stop``: "master" / "slave" if that device ends within stop_margin_m of its
+    x_min_m / x_max_m or beyond (held by its end stop: the drift is then the stop's, not
+    the waves'). ``duration`` (if given)
+    replaces cap_s (a quick run)."""
+    cap_s = cap_s if duration is None else duration
     out = []
     for sc in scenarios:
         for d in delays:
-            sim = Simulation(_default_params().replace(architecture="position-position",
-                                                       passivity="wave", delay_s=d), sc)
-            e_min, parts = math.inf, []
-            for _ in range(int(round(duration / (chunk * sim.params.T_s)))):
-                parts.append(sim.step(chunk))
-                e_min = min(e_min, float(sim.record.link.e_wave))
-            xm = np.concatenate([q.x_m for q in parts[-10:]])
-            xs = np.concatenate([q.x_s for q in parts[-10:]])
-            fm = np.concatenate([q.f_m for q in parts[-10:]])
-            fs = np.concatenate([q.f_s for q in parts[-10:]])
-            out.append({"scenario": sc, "delay_s": d, "min_wave_energy_J": e_min,
-                        "drift_m": float(np.mean(xm - xs)), "force_error_N": float(abs(np.mean(fm + fs))),
-                        "fault": parts[-1].fault})
+            p = _default_params().replace(architecture="position-position", passivity="wave", delay_s=d)
+            sim = Simulation(p, sc)
+            T = p.T_s
+            k_c = float(sim.P[0]["derived"]["pp_s"]) * p.slave.mass_n_kg * p.controller.y1
+            n_chunks = max(1, int(round(max(window_s, 2.0 * d) / (chunk * T))))
+            e_min, prev, t, ok, last = math.inf, None, 0.0, False, None
+            while t < cap_s - 1e-9:
+                parts = []
+                for _ in range(n_chunks):
+                    parts.append(sim.step(chunk))
+                    e_min = min(e_min, float(sim.record.link.e_wave))
+                t += n_chunks * chunk * T
+                xm = np.concatenate([q.x_m for q in parts])
+                xs = np.concatenate([q.x_s for q in parts])
+                fs = np.concatenate([q.f_s for q in parts])
+                fe = np.concatenate([q.f_m for q in parts]) + fs
+                f_op = float(np.mean(np.concatenate([q.f_op for q in parts])))
+                last = (float(np.mean(xm - xs)), float(np.mean(fs)), float(np.mean(fe)), xm[-1], xs[-1],
+                        parts[-1].fault, f_op)
+                if last[5]:
+                    break
+                if prev is not None and t >= min_s + 4.0 * d and abs(last[0] - prev[0]) < drift_tol_m \
+                        and abs(last[1] - prev[1]) < force_tol_N and abs(last[2] - prev[2]) < force_tol_N:
+                    ok = True
+                    break
+                prev = last
+            drift, f_s, f_err, xm_end, xs_end, fault, f_op = last
+            # the force the waves carry: the operator robot's set force, or what the hand holds
+            F = p.operator.constant_force_N if SCENARIOS[sc].operator == "robot" else abs(f_s)
+            m, sl = p.master, p.slave
+            stop = "master" if not (m.x_min_m + stop_margin_m < xm_end < m.x_max_m - stop_margin_m) else \
+                "slave" if not (sl.x_min_m + stop_margin_m < xs_end < sl.x_max_m - stop_margin_m) else ""
+            out.append({"scenario": sc, "delay_s": d, "min_wave_energy_J": e_min, "drift_m": drift,
+                        "predicted_drift_m": wave_drift_prediction(p, F, d, k_c), "f_s_N": f_s,
+                        "prediction_force_N": F,
+                        "f_op_N": f_op,
+                        "force_error_N": abs(f_err), "settled": ok, "run_s": t, "end_stop": stop,
+                        "x_m_end_m": float(xm_end), "x_s_end_m": float(xs_end), "k_c_Npm": k_c,
+                        "fault": fault})
     return out
 
 
