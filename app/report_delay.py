@@ -36,6 +36,25 @@ def _nl_cell(row) -> str:
     return f"{1e3 * row['nonlinear_s']:.1f} ({row['nonlinear_stable']}/{row['nonlinear_unstable']})"
 
 
+def _verdict(v) -> str:
+    return "-" if not v else v["text"]
+
+
+def _deciding(row):
+    """The run whose nonlinearities a row reports: the first delay that does not decay,
+    else the last that does."""
+    return row.get("verdict_unstable") or row.get("verdict_stable")
+
+
+def _fractions_cell(row) -> str:
+    v = _deciding(row)
+    if not v:
+        return "-"
+    f = v["fractions"]
+    keys = ("saturation_s", "saturation_m", "contact_loss", "end_stop")
+    return " / ".join(f"{100 * f[k]:.0f}" for k in keys)
+
+
 def _lin_cell(row) -> str:
     if row["linear_d_int"] < 0:
         return f"none (peak loop gain {row['peak_gain']:.2f} < 1)"
@@ -70,14 +89,25 @@ def _figure(outdir: Path, tdpa: dict, wave: list[dict], lags: list[dict]) -> str
     ax[0, 1].set_ylim(bottom=max(-150.0, ax[0, 1].get_ylim()[0]))
     ax[0, 1].set_title("(B) passivity observer", loc="left", fontsize=9)
     ax[0, 1].legend(fontsize=7)
-    for sc, mk in (("spring", "o-"), ("wall", "s-")):
+    for sc, mk, col in (("spring", "o", "C0"), ("wall", "s", "C1")):
         rows = [w for w in wave if w["scenario"] == sc]
-        ax[1, 0].plot([1e3 * w["delay_s"] for w in rows], [1e3 * w["drift_m"] for w in rows], mk, ms=4,
-                      label=f"{sc}: x_m - x_s")
+        d = [1e3 * w["delay_s"] for w in rows]
+        ax[1, 0].plot(d, [1e3 * w["drift_m"] for w in rows], "-", color=col, lw=0.8)
+        for w, x in zip(rows, d, strict=True):
+            ax[1, 0].plot(x, 1e3 * w["drift_m"], mk, ms=5, color=col,
+                          mfc=col if w["settled"] else "none")
+        ax[1, 0].plot(d, [1e3 * w["predicted_drift_m"] for w in rows], ":", color=col, lw=1.0,
+                      label=f"{sc}: F/k_c + D F/b")
+        ax[1, 0].plot([], [], mk + "-", color=col, ms=4, label=f"{sc}: x_m - x_s, steady")
+        stops = [(x, w) for w, x in zip(rows, d, strict=True) if w["end_stop"]]
+        if stops:
+            ax[1, 0].plot([x for x, _ in stops], [1e3 * w["drift_m"] for _, w in stops], "x", color="r", ms=9,
+                          mew=1.5, label=f"{sc}: ends on the {stops[0][1]['end_stop']}'s end stop")
     ax[1, 0].set_xlabel("one-way delay [ms]")
-    ax[1, 0].set_ylabel("position drift, end of run [mm]")
-    ax[1, 0].set_title("(C) wave variables (position-position): drift", loc="left", fontsize=9)
-    ax[1, 0].legend(fontsize=7)
+    ax[1, 0].set_ylabel("position drift x_m - x_s, steady state [mm]")
+    ax[1, 0].set_title("(C) wave variables (position-position): drift (open: did not settle)", loc="left",
+                       fontsize=9)
+    ax[1, 0].legend(fontsize=6)
     for arch in dict.fromkeys(r["architecture"] for r in lags):
         rows = [r for r in lags if r["architecture"] == arch]
         ax[1, 1].plot([1e3 * r["delay_s"] for r in rows], [1e3 * r["excess_s"] for r in rows], "o-", ms=3,
@@ -106,18 +136,23 @@ def section(cfg, outdir) -> tuple[dict, str]:
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     rows = DA.ROWS[:1] + DA.ROWS[3:4] if quick else DA.ROWS
-    table = DA.critical_delay_table(rows=rows)
+    t1 = time.perf_counter()
+    table = DA.critical_delay_table(rows=rows, cap_s=10.0 if quick else 60.0)
+    table_s = time.perf_counter() - t1
     lags = DA.lag_table(delays=(0.0, 0.02, 0.05) if quick else (0.0, 0.005, 0.02, 0.05, 0.1),
                         architectures=("acceleration", "force-position") if quick else None)
     tdpa = DA.passivity_runs(duration=2.0 if quick else 4.0)
     tdpa_all = DA.tdpa_table(architectures=("acceleration",) if quick else None,
                              duration=2.0 if quick else 4.0)
+    t1 = time.perf_counter()
     wave = DA.wave_sweep(delays=(0.0, 0.1, 0.3) if quick else (0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5),
-                         duration=2.0 if quick else 4.0)
+                         cap_s=10.0 if quick else 60.0)
+    wave_s = time.perf_counter() - t1
     png = _figure(outdir, tdpa, wave, lags)
     fig = {k: v for k, v in tdpa.items() if k != "runs"}
     res = {"critical_delays": table, "lags": lags, "tdpa": fig, "tdpa_all": tdpa_all, "wave": wave,
-           "png": png, "state_bytes": core.records.STATE_BYTES, "runtime_s": time.perf_counter() - t0}
+           "png": png, "state_bytes": core.records.STATE_BYTES, "runtime_s": time.perf_counter() - t0,
+           "critical_delays_runtime_s": table_s, "wave_runtime_s": wave_s}
     return res, markdown(res)
 
 
@@ -128,33 +163,109 @@ def _disagree(r, tol_periods: int = 3) -> bool:
     return lin >= 0 and abs(lin - nl) > max(tol_periods, 0.1 * max(lin, nl))
 
 
+def _name(r) -> str:
+    return f"{r['architecture']} {r['force_control']} on the {r['scenario']}"
+
+
+def _causes(v, at_least: float = 0.01) -> str:
+    """The nonlinearities active in run v (fraction of its second half above at_least),
+    largest first, in words with their share."""
+    from core.delay_analysis import NONLINEARITIES
+
+    f = v["fractions"]
+    on = sorted(((f[k], what) for k, what in NONLINEARITIES if f[k] > at_least), reverse=True)
+    return ", ".join(f"{what} ({100 * x:.0f} % of the samples)" for x, what in on)
+
+
 def disagreements(rows) -> list[str]:
     """A paragraph naming every row where the linear and nonlinear critical delays differ
-    by more than 3 periods or 10 % (or one finds none), with what the data say of it."""
+    by more than 3 periods or 10 % (or one finds none), with the nonlinearity the runs
+    show there: the fractions of the samples at an actuator's force limit, without
+    contact, on an end stop (:func:`core.delay_analysis.nonlinearity_fractions`)."""
     bad = [r for r in rows if _disagree(r)]
     if not bad:
         return ["The linearised and the nonlinear critical delays agree within 3 periods or 10 % "
                 "in every row.", ""]
     parts = []
     for r in bad:
-        name = f"{r['architecture']} {r['force_control']} on the {r['scenario']}"
+        name = _name(r)
         if r["linear_d_int"] < 0:
-            parts.append(f"{name}: the linearised loop is stable for every delay (peak loop gain "
-                         f"{r['peak_gain']:.2f}, {100 * (1 - r['peak_gain']):.0f} % short of 1), the "
-                         f"simulation goes unstable at {1e3 * r['nonlinear_s']:.1f} ms")
+            head = (f"{name}: the linearised loop is stable for every delay (peak loop gain "
+                    f"{r['peak_gain']:.2f}), the simulation does not settle from "
+                    f"{1e3 * r['nonlinear_s']:.1f} ms")
         elif r["nonlinear_unstable"] < 0:
-            parts.append(f"{name}: the linearised loop goes unstable at {1e3 * r['linear_s']:.1f} ms, "
-                         f"the simulation stays stable to {1e3 * r['max_delay_s']:.0f} ms")
+            head = (f"{name}: the linearised loop goes unstable at {1e3 * r['linear_s']:.1f} ms, "
+                    f"the simulation settles up to {1e3 * r['max_delay_s']:.0f} ms")
         else:
             ratio = r["nonlinear_unstable"] / max(1, r["linear_d_int"])
-            parts.append(f"{name}: linearised {1e3 * r['linear_s']:.1f} ms, simulated "
-                         f"{1e3 * r['nonlinear_s']:.1f} ms ({ratio:.1f}x)")
-    return ["**Where the two disagree** (more than 3 periods or 10 %): " + "; ".join(parts) + ". "
-            "The linearisation is about the resting contact and leaves out what the tapped "
-            "simulation meets: the encoder's quantisation, the actuators' saturation and the contact's "
-            "one-sidedness (a slave that leaves the surface). Which of them decides each of these rows "
-            "has not been established; for the live app, the simulated column is the one that "
-            "describes what a user will see.", ""]
+            head = (f"{name}: linearised {1e3 * r['linear_s']:.1f} ms, simulated "
+                    f"{1e3 * r['nonlinear_s']:.1f} ms ({ratio:.1f}x)")
+        # the run that shows the cause: where the simulation leaves the linear prediction
+        v = r.get("verdict_unstable") if r["nonlinear_unstable"] >= 0 and (
+            r["linear_d_int"] < 0 or r["nonlinear_unstable"] < r["linear_d_int"]) else (
+            r.get("verdict_at_linear") or r.get("verdict_stable"))
+        cause = _causes(v) if v else ""
+        at = f"at {1e3 * v['d'] * r['T_s']:.1f} ms the run {v['text']}" if v else ""
+        parts.append(f"{head}; {at}" + (f", with {cause}" if cause else
+                                       ", with no actuator at its limit, no contact loss and no end "
+                                       "stop in 1 % of the samples (the encoder's quantisation and the "
+                                       "linearisation's small-signal assumption remain)"))
+    return ["**Where the two disagree** (more than 3 periods or 10 %): " + "; ".join(parts) + ".", ""]
+
+
+def user_sees(rows) -> str:
+    """What a user of the live app meets at the delay where each row stops being stable,
+    from the runs (every number from ``rows``)."""
+    lc = [r for r in rows if r["nonlinear_unstable"] > 0 and r["verdict_unstable"]
+          and r["verdict_unstable"]["outcome"] == "limit cycle"]
+    gr = [r for r in rows if r["nonlinear_unstable"] > 0 and r["verdict_unstable"]
+          and r["verdict_unstable"]["outcome"] == "grows"]
+    zero = [r for r in rows if r["nonlinear_unstable"] == 0]
+    ok = [r for r in rows if r["nonlinear_unstable"] < 0]
+    slow = [r for r in ok if r["verdict_stable"] and not r["verdict_stable"]["settled"]]
+    out = []
+    if lc:
+        out.append("a contact that keeps ringing at a steady amplitude once the delay reaches the simulated "
+                   "critical delay (" + "; ".join(
+                       f"{_name(r)}: {r['verdict_unstable']['amplitude_N']:.2g} N from "
+                       f"{1e3 * r['nonlinear_s']:.1f} ms" for r in lc) + ")")
+    if gr:
+        out.append("a contact whose oscillation grows until the guard stops it (" + "; ".join(
+            f"{_name(r)} from {1e3 * r['nonlinear_s']:.1f} ms" for r in gr) + ")")
+    if zero:
+        out.append("a contact that does not settle even without delay (" + "; ".join(_name(r) for r in zero)
+                   + ")")
+    if ok:
+        out.append("a tapped contact that settles back at every delay the channel holds (" + "; ".join(
+            _name(r) for r in ok) + ")" + (
+            ", though slowly: " + "; ".join(f"{_name(r)} still {r['verdict_stable']['text']}" for r in slow)
+            if slow else ""))
+    return "What a user of the live app will see: " + "; ".join(out) + "."
+
+
+def wave_text(wave) -> str:
+    """The wave-variable paragraph from the sweep's rows (every number from them)."""
+    worst = min(w["min_wave_energy_J"] for w in wave)
+    L = [f"The wave channel's energy sum T (F_m v_m - F_s v_sd) never goes below {worst:.3g} J at any "
+         "delay: it stores, never creates, energy. The price is the drift (figure C): the slave tracks "
+         "the integral of the velocity waves, so with a force held the positions part by the servo's "
+         "stretch plus what the waves in flight carry."]
+    free = [w for w in wave if w["settled"] and not w["end_stop"] and not w["fault"]]
+    if free:
+        err = max(abs(w["drift_m"] - w["predicted_drift_m"]) for w in free)
+        L.append(f"Where the run settles with both devices off their end stops the drift is the prediction "
+                 f"within {1e3 * err:.1f} mm ({len(free)} of {len(wave)} runs).")
+    for w in wave:
+        if w["end_stop"]:
+            L.append(f"On the {w['scenario']} at {1e3 * w['delay_s']:g} ms the {w['end_stop']} ends on its "
+                     f"end stop: the drift stops at {1e3 * w['drift_m']:.1f} mm where the waves would carry "
+                     f"{1e3 * w['predicted_drift_m']:.1f} mm, so that figure is the travel's limit, not the "
+                     "waves'.")
+    unsettled = [w for w in wave if not w["settled"]]
+    if unsettled:
+        L.append("Not settled within their runs: " + ", ".join(
+            f"{w['scenario']} at {1e3 * w['delay_s']:g} ms ({w['run_s']:.0f} s)" for w in unsettled) + ".")
+    return " ".join(L)
 
 
 def markdown(R: dict) -> str:
@@ -176,20 +287,30 @@ def markdown(R: dict) -> str:
          "which a root first reaches the unit circle (in periods, and the crossing frequency), checked "
          "by counting the roots outside the circle (argument principle) one period either side. "
          "*Nonlinear*: the full simulator (quantised encoders, saturation, unilateral contact), "
-         "settled without delay, then restarted with the delay and a 20 mm/s tap on the slave; "
-         "unstable if the slave force's deviation does not decay (last stable / first unstable "
-         "period in brackets). Spring: 1000 N/m pressed by the hand; wall: steel 1e5 N/m, operator "
-         "robot at 5.8 N.", "",
-         "| architecture | force control | contact | linear [ms] | nonlinear [ms] | verified |",
-         "|---|---|---|---|---|---|"]
+         "settled without delay, then restarted with the delay and a 20 mm/s tap on the slave, run for "
+         "several time constants of the slowest mode of the linearised loop closed through that delay "
+         f"(at most {R['critical_delays'][0]['cap_s']:g} s), and judged on the envelope of "
+         "|f_s - f_s(start)| over windows against the sensors' noise floor: *decays*, *limit cycle* "
+         "(a sustained oscillation of amplitude A) or *grows*; only *decays* is stable, and the search "
+         "starts at the linear critical delay (last stable / first unstable period in brackets). "
+         "Spring: 1000 N/m pressed by the hand; wall: steel 1e5 N/m, operator robot at 5.8 N. The last "
+         "column: the share of the samples (second half of the first unstable run, else of the last "
+         "stable one) with the slave's / the master's command at its force limit, the environment's "
+         "force zero (contact lost), a device past its end stop.", "",
+         "| architecture | force control | contact | linear [ms] | nonlinear [ms] | verdict, first unstable "
+         "delay | verdict, last stable delay | saturation s / m, contact lost, end stop [%] | verified |",
+         "|---|---|---|---|---|---|---|---|---|"]
     for r in R["critical_delays"]:
         L.append(f"| {r['architecture']} | {r['force_control']} | {r['scenario']} | {_lin_cell(r)} | "
-                 f"{_nl_cell(r)} | {'yes' if r['verified'] else 'NO'} |")
+                 f"{_nl_cell(r)} | {_verdict(r['verdict_unstable'])} | {_verdict(r['verdict_stable'])} | "
+                 f"{_fractions_cell(r)} | {'yes' if r['verified'] else 'NO'} |")
     L += ["", "A loop gain below 1 at every frequency means no delay can destabilise the "
           f"linearised contact; the nonlinear runs then go up to the buffer's "
           f"{1e3 * R['critical_delays'][0]['max_delay_s']:.0f} ms. *Verified*: the linear "
-          "result's root count checks out (it says nothing about the nonlinear column).", ""]
+          "result's root count checks out (it says nothing about the nonlinear column). "
+          f"The table's runs took {R.get('critical_delays_runtime_s', math.nan):.0f} s.", ""]
     L += disagreements(R["critical_delays"])
+    L += [user_sees(R["critical_delays"]), ""]
     tp = R["tdpa"]
     f = tp["figures"]
     d_ms = 1e3 * tp["delay_s"]
@@ -228,17 +349,19 @@ def markdown(R: dict) -> str:
           "estimate follows, and the observer (which measures the ports through those estimates) "
           "lags the truth by that much.", "",
           "### Wave variables (position-position): passive for any constant delay, with drift", "",
-          "| contact | delay [ms] | lowest wave-channel energy [J] | drift x_m - x_s [mm] | "
-          "force error [N] | fault |", "|---|---|---|---|---|---|"]
+          "Each run goes on until its drift and forces change by less than 0.1 mm and 0.01 N from one "
+          "window (1 s, or a round trip) to the next. Predicted drift: F/k_c + D F/b (the slave servo's "
+          "stretch and the waves in flight; F the operator's force, k_c the servo stiffness, D the one-way "
+          "delay plus the period wave mode adds, b the wave impedance).", "",
+          "| contact | delay [ms] | lowest wave-channel energy [J] | drift x_m - x_s [mm] | predicted [mm] | "
+          "force error [N] | steady after [s] | end stop | fault |", "|---|---|---|---|---|---|---|---|---|"]
     for w in R["wave"]:
+        steady = f"{w['run_s']:.0f}" if w["settled"] else f"not within {w['run_s']:.0f}"
         L.append(f"| {w['scenario']} | {1e3 * w['delay_s']:g} | {w['min_wave_energy_J']:.3g} | "
-                 f"{1e3 * w['drift_m']:.2f} | {w['force_error_N']:.3f} | {w['fault'] or 'none'} |")
-    worst = min(w["min_wave_energy_J"] for w in R["wave"])
-    L += ["", f"The wave channel's energy sum T (F_m v_m - F_s v_sd) never goes below {worst:.3g} J "
-          "(zero up to rounding) at any delay: it stores, never creates, energy. The price is the "
-          "drift (figure C): the slave tracks the integral of the velocity waves, so the positions "
-          "part by what the waves in flight carried during the transients, more the longer the delay "
-          "(the position-position coupling's own stretch is the delay-free value).", "",
+                 f"{1e3 * w['drift_m']:.2f} | {1e3 * w['predicted_drift_m']:.2f} | "
+                 f"{w['force_error_N']:.3f} | "
+                 f"{steady} | {w['end_stop'] or 'no'} | {w['fault'] or 'none'} |")
+    L += ["", wave_text(R["wave"]), "",
           "### Free drag: how far the slave trails", "",
           "| architecture | delay [ms] | lag [ms] | lag less the delay-free lag [ms] |", "|---|---|---|---|"]
     for r in R["lags"]:

@@ -724,7 +724,7 @@ def critical_delay_table(rows=ROWS, contacts=CONTACTS, params=None, cap_s: float
                 "verified": lin.verified, "converged": lin.converged,
                 "nonlinear_stable": nl.stable, "nonlinear_unstable": nl.unstable,
                 "nonlinear_s": nl.unstable * T if nl.unstable >= 0 else math.inf,
-                "noise_N": nl.noise, "max_delay_s": CAPACITY_STEPS * T, "cap_s": cap_s,
+                "noise_N": nl.noise, "max_delay_s": CAPACITY_STEPS * T, "cap_s": cap_s, "T_s": T,
                 "verdict_unstable": nl.first_unstable.as_dict() if nl.first_unstable else None,
                 "verdict_stable": nl.last_stable.as_dict() if nl.last_stable else None,
                 "verdict_at_linear": at_lin.as_dict() if at_lin else None,

@@ -110,3 +110,34 @@ def test_wave_variables_at_500_ms_on_the_wall_end_on_the_master_end_stop():
     (w0,) = DA.wave_sweep(delays=(0.1,), scenarios=("wall",))
     assert w0["settled"] and w0["end_stop"] == ""
     assert abs(w0["drift_m"] - w0["predicted_drift_m"]) < 0.02 * w0["predicted_drift_m"]
+
+
+def _row(arch, sc, lin, nl_s, nl_u, vu, vs):
+    return {"architecture": arch, "force_control": "PD", "scenario": sc, "linear_d_int": lin,
+            "linear_s": lin * T,
+            "linear_d_real": lin - 0.5, "peak_gain": 0.9 if lin < 0 else 1.2, "nonlinear_stable": nl_s,
+            "nonlinear_unstable": nl_u, "nonlinear_s": nl_u * T, "max_delay_s": 0.55, "T_s": T,
+            "verdict_unstable": vu, "verdict_stable": vs, "verdict_at_linear": None}
+
+
+def _v(d, outcome, amp, fr, settled=True, text=None):
+    return {"d": d, "outcome": outcome, "amplitude_N": amp, "settled": settled, "fractions": fr,
+            "text": text or f"{outcome}, amplitude {amp:.2g} N"}
+
+
+def test_the_report_names_the_nonlinearity_and_says_what_a_user_sees():
+    from app.report_delay import disagreements, user_sees
+
+    sat = {"saturation_s": 0.23, "saturation_m": 0.0, "contact_loss": 0.0, "end_stop": 0.0}
+    none = dict.fromkeys(sat, 0.0)
+    rows = [_row("four-channel", "wall", 73, 50, 51, _v(51, "limit cycle", 5.4, sat),
+                 _v(50, "decays", 0.1, none)),
+            _row("acceleration", "spring", -1, 5500, -1, None,
+                 _v(5500, "decays", 0.4, none, settled=False, text="decays (marginal, did not settle)"))]
+    para = " ".join(disagreements(rows))
+    assert "four-channel PD on the wall: linearised 7.3 ms, simulated 5.1 ms" in para
+    assert "the slave's actuator saturation (23 % of the samples)" in para
+    assert "acceleration PD on the spring" not in para  # both say stable for every delay
+    seen = user_sees(rows)
+    assert "four-channel PD on the wall: 5.4 N from 5.1 ms" in seen
+    assert "acceleration PD on the spring still decays (marginal, did not settle)" in seen

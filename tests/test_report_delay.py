@@ -14,7 +14,9 @@ def delay(reproduction):
 def test_section_writes_its_figure_and_the_critical_delay_table(delay):
     res, md, out = delay
     assert (out / res["png"]).stat().st_size > 10_000
-    assert "| architecture | force control | contact | linear [ms] | nonlinear [ms] | verified |" in md
+    assert ("| architecture | force control | contact | linear [ms] | nonlinear [ms] | verdict, first "
+            "unstable delay | verdict, last stable delay | saturation s / m, contact lost, end stop [%] "
+            "| verified |") in md
     rows = res["critical_delays"]
     assert {(r["architecture"], r["scenario"]) for r in rows} >= {("acceleration", "wall"),
                                                                   ("force-position", "spring")}
@@ -42,6 +44,10 @@ def test_the_reported_results_say_what_the_issue_asks(delay):
     assert f["tdpa"]["min_channel_energy_J"] >= -res["tdpa"]["tolerance_J"]
     assert f["tdpa"]["force_error_N"] > f["no delay"]["force_error_N"]  # the price, reported
     assert all(w["min_wave_energy_J"] >= -1e-12 and not w["fault"] for w in res["wave"])
+    four = next(r for r in res["critical_delays"]
+                if r["architecture"] == "four-channel" and r["scenario"] == "wall")
+    assert four["verdict_unstable"]["outcome"] == "limit cycle"  # a limit cycle is not stable
+    assert abs(four["nonlinear_unstable"] - four["linear_d_int"]) <= 3
 
 
 def test_every_row_where_linear_and_nonlinear_disagree_is_named(delay):
