@@ -570,9 +570,10 @@ def run_length(params, d: int, loop: BrokenLoop | None, n_tau: float = 5.0, cap_
                base_s: float = 4.0) -> tuple[float, bool, float]:
     """(run length [s], capped, tau [s]) for a tapped run at d periods: n_tau time
     constants of the slowest linear mode at that delay (:func:`slowest_mode`), at least
-    base_s + 8 delays (growth and a few round trips), at most cap_s."""
+    base_s + 24 delays (growth, and a dozen of :func:`tapped_run`'s windows of two delays
+    for :func:`classify`), at most cap_s."""
     T = params.T_s
-    floor_s = base_s + 8.0 * d * T
+    floor_s = base_s + 24.0 * d * T
     tau = slowest_mode(loop, d, enough_1ps=n_tau / cap_s).tau_s if loop is not None else math.nan
     want = n_tau * tau if math.isfinite(tau) else floor_s
     run_s = max(floor_s, want)
@@ -584,7 +585,7 @@ def tapped_run(params, scenario, S0, d: int, noise: float = 0.0, run_s: float | 
                keep: bool = False):
     """Restart from state S0 with d periods of delay each way and a tap on the slave
     (its velocity changed by tap_mps), run it and judge |f_s - f_s(start)| by
-    :func:`classify` over windows of max(0.25 s, 4 delays) (an echo takes two delays).
+    :func:`classify` over windows of max(0.25 s, 2 delays) (an echo's round trip).
     The run lasts run_s if given, else :func:`run_length` from the linearised ``loop``'s
     slowest mode at that delay. A guard fault is *grows*. Returns a :class:`Verdict`
     (and the samples, if ``keep``)."""
@@ -603,7 +604,7 @@ def tapped_run(params, scenario, S0, d: int, noise: float = 0.0, run_s: float | 
         v = Verdict(d, "grows", math.inf, math.inf, noise, math.inf, math.inf, False, len(r) * T, capped,
                     tau, r.fault or "stopped", fr)
     else:
-        c = classify(r.f_s - f0, T, noise, window_s=max(0.25, 4 * d * T))
+        c = classify(r.f_s - f0, T, noise, window_s=max(0.25, 2 * d * T))
         v = Verdict(d, c["outcome"], c["amplitude_N"], c["first_N"], noise, c["ratio"], c["rate_1ps"],
                     c["settled"], run_s, capped, tau, "", fr)
     return (v, r) if keep else v
