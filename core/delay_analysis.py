@@ -420,6 +420,7 @@ def _slow(z: complex, T: float, method: str) -> SlowMode:
 # -- nonlinear --------------------------------------------------------------------------------
 OUTCOMES = ("decays", "limit cycle", "grows")
 FLOOR_FACTOR = 2.5   # an envelope below this many noise floors is the noise itself
+REST_FACTOR = 4.0   # a rest state moving more than this many encoder-count floors is not at rest
 STEADY_TOL = 0.25    # envelope change between the last two segments that still counts as steady
 
 
@@ -481,7 +482,8 @@ def noise_floor(params, scenario, S0, seconds: float = 1.0) -> float:
     """The sensors' own noise on f_s [N]: the larger of what one encoder count does to the
     slave's RFOB (g_reac m_n (1 - exp(-g_v T)) encoder / T: the velocity estimate's jump,
     0.27 N with the defaults) and the largest |f_s - f_s(start)| of the settled state S0
-    left alone (no delay, no tap) for ``seconds``."""
+    left alone (no delay, no tap) for ``seconds``; the latter only if within REST_FACTOR
+    counts (a state that rings by itself, a loop unstable without delay, is not noise)."""
     T = params.T_s
     sl = params.slave
     count = (params.observers.g_reac_radps * sl.mass_n_kg * (1.0 - math.exp(-sl.velocity_cutoff_radps * T))
@@ -490,7 +492,9 @@ def noise_floor(params, scenario, S0, seconds: float = 1.0) -> float:
     sim.restore(S0)
     f0 = float(sim.record.slave.f)
     r = sim.step(int(round(seconds / T)))
-    return max(count, float(np.max(np.abs(r.f_s - f0))) if len(r) else math.inf)
+    rest = float(np.max(np.abs(r.f_s - f0))) if len(r) else math.inf
+    # a "settled" state that still oscillates by itself is no floor: the verdicts must see it
+    return max(count, rest) if rest <= REST_FACTOR * count else count
 
 
 def nonlinearity_fractions(r, params, start: int = 0) -> dict:
