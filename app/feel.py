@@ -42,6 +42,11 @@ import core
 log = logging.getLogger("yanksim.feel")
 FEED_HZ = 60.0
 MAX_CLIENTS = 8  # feeds at once (each copies samples at FEED_HZ): a ninth is refused
+FEEL_MAX_MESSAGE = 1024  # bytes a page's message may have: larger ones close the feed (1009) as
+                         # they arrive, before they are buffered (uvicorn's ws_max_size, app.server)
+FEEL_PING_S = 2.0  # a feed that does not answer a ping within this is dropped (it stopped reading)
+SEND_TIMEOUT_S = 1.0  # a message not taken by the client within this drops the feed
+CLOSE_UNSUPPORTED = 1003  # a binary frame: the feed speaks JSON text only
 WATCH_S = 0.004  # how often the feed looks for a contact onset (the runner's chunk period)
 HUM_WINDOW_S = 0.3
 CH = {c: i for i, c in enumerate(core.CHANNELS)}
@@ -148,39 +153,62 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
 
         async def receive():
             while True:
-                text = await ws.receive_text()
+                event = await ws.receive()
+                if event["type"] == "websocket.disconnect":
+                    raise WebSocketDisconnect(event.get("code", 1000))
+                text = event.get("text")
+                if text is None:  # a binary frame: say so with a close code, not a dropped feed
+                    await ws.close(code=CLOSE_UNSUPPORTED, reason="the feel feed takes JSON text only")
+                    return
                 try:
-                    msg = json.loads(text) if len(text) < 1024 else None
-                    if not isinstance(msg, dict):
-                        raise ValueError("a message must be a JSON object under 1 KB")
-                    if "target_m" in msg:
-                        x = msg["target_m"]
-                        if isinstance(x, bool) or not isinstance(x, (int, float)):
-                            raise ValueError(f"target_m={x!r}: must be a number")
-                        await asyncio.to_thread(runner.set_operator_target, float(x))
+                    await asyncio.to_thread(_apply, text)
                 except (ValueError, TimeoutError) as e:
                     await ws.send_text(json.dumps({"error": str(e)}))
 
         reader = asyncio.create_task(receive())
+        period = 1.0 / FEED_HZ
         try:
-            last_sent, touching = 0.0, False
+            due, touching = time.monotonic(), False
             while not reader.done():
                 # a contact onset goes out at once (the runner's chunk rate), the rest at
-                # FEED_HZ: watching the latest sample costs nothing, a message a copy
+                # FEED_HZ on a fixed schedule (a slow message does not push the next one
+                # back): watching the latest sample costs nothing, a message a copy
                 now_touch = float(runner.view.state.get("f_env", 0.0)) > _TOUCH_N
                 onset, touching = now_touch and not touching, now_touch
-                if not onset and time.monotonic() - last_sent < 1.0 / FEED_HZ:
-                    await asyncio.sleep(WATCH_S)
+                now = time.monotonic()
+                if not onset and now < due:
+                    await asyncio.sleep(min(WATCH_S, due - now))
                     continue
+                if not onset:
+                    due += period
+                    if due <= now:  # behind by more than a period (a stall): no burst to catch up
+                        due = now + period
                 try:
                     msg = await asyncio.to_thread(feed.message)
                 except Exception:  # a bug here must not silently end the feed: say it, go on
                     log.exception("feel message failed")
                     await asyncio.sleep(1.0)
                     continue
-                last_sent = time.monotonic()
-                await asyncio.wait_for(ws.send_text(json.dumps(msg)), timeout=1.0)
-        except (WebSocketDisconnect, asyncio.TimeoutError, RuntimeError):
+                # one message in flight per client: one that does not take it in time is dropped
+                await asyncio.wait_for(ws.send_text(json.dumps(msg)), timeout=SEND_TIMEOUT_S)
+        except (WebSocketDisconnect, asyncio.TimeoutError, RuntimeError, OSError):
             pass  # a client gone, or one that stopped reading: drop it
         finally:
             reader.cancel()
+
+    def _apply(text: str) -> None:
+        """A page's message: ``{"target_m": x}``; ValueError names what is wrong."""
+        try:
+            msg = json.loads(text) if len(text) < FEEL_MAX_MESSAGE else None
+        except RecursionError:
+            msg = None
+        if not isinstance(msg, dict):
+            raise ValueError(f"a message must be a JSON object under {FEEL_MAX_MESSAGE} bytes")
+        if "target_m" in msg:
+            x = msg["target_m"]
+            if isinstance(x, bool) or not isinstance(x, (int, float)):
+                raise ValueError(f"target_m={x!r}: must be a number")
+            if isinstance(x, int) and abs(x) > 10 ** 30:
+                raise ValueError(f"target_m: an integer of {len(str(abs(x)))} digits; must be finite "
+                                 "and within the master's travel")
+            runner.set_operator_target(x)

@@ -15,6 +15,7 @@ import contextlib
 import ctypes
 import gc
 import logging
+import signal
 import sys
 import time
 import webbrowser
@@ -25,6 +26,7 @@ import core
 
 from .api import create_app
 from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS, guarded_h11, raise_descriptor_limit
+from .feel import FEEL_MAX_MESSAGE, FEEL_PING_S
 from .hosts import ANY_INTERFACE, LOOPBACK, HostPolicy
 from .runner import Runner
 
@@ -120,18 +122,38 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
                                 allow_hosts=tuple(allow_hosts))
     url = f"http://{'127.0.0.1' if host in ANY_INTERFACE else host}:{port}/"
     print(f"yanksim: open {url}   (3D viewer on port {viewer.port}, API docs at {url}docs)", flush=True)
+    # The app's only websocket is the feel feed (viser serves its own port): its messages
+    # are refused above FEEL_MAX_MESSAGE bytes as they arrive (close 1009), before
+    # anything is buffered or decoded, and a client that stops answering pings (one that
+    # never reads) is dropped within FEEL_PING_S x 2, freeing its slot.
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on",
                             http=guarded_h11(head_timeout_s, max_connections),
+                            ws_max_size=FEEL_MAX_MESSAGE,
+                            ws_ping_interval=FEEL_PING_S, ws_ping_timeout=FEEL_PING_S,
                             timeout_graceful_shutdown=1)
     server = uvicorn.Server(config)
     if open_browser:
         webbrowser.open(url)
+    # uvicorn shuts down gracefully on SIGTERM, then raises the signal again for the
+    # handler that was there before it: make that one end the run like Ctrl-C does, so
+    # the runner and viser are stopped below and the exit status is 0.
+    previous = signal.signal(signal.SIGTERM, _terminated)
     try:
         server.run()
-    except KeyboardInterrupt:  # uvicorn re-raises Ctrl-C after its graceful shutdown
+    except (KeyboardInterrupt, _Terminated):  # uvicorn re-raises the signal after its shutdown
         pass
     finally:
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)  # a second one cannot cut the clean-up
         viewer.stop()
         runner.stop()
+        signal.signal(signal.SIGTERM, previous)
     print("yanksim: stopped", flush=True)
     return 0
+
+
+class _Terminated(Exception):
+    """SIGTERM arrived: the server ends as on Ctrl-C (exit status 0)."""
+
+
+def _terminated(signum, frame):
+    raise _Terminated()
