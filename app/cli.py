@@ -29,6 +29,33 @@ def parse_sets(items: list[str]) -> dict:
     return out
 
 
+MAX_LOG_BYTES = 64 << 20  # an input log file read by `yanksim replay` (a live one is 1-3 MB)
+
+
+def check_out_path(flag: str, path: str, directory: bool = False) -> None:
+    """Refuse an output path that cannot be written, before any work: its folder must
+    exist and be writable (``directory``: the path is a folder, made if missing, so its
+    nearest existing ancestor must be a writable folder) and it must not be a folder
+    (or, for ``directory``, a file)."""
+    import os
+
+    target = os.path.abspath(path)
+    if directory:
+        if os.path.exists(target) and not os.path.isdir(target):
+            raise ValueError(f"{flag} {path!r}: exists and is not a folder")
+        parent = target
+        while not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+    else:
+        if os.path.isdir(target):
+            raise ValueError(f"{flag} {path!r}: is a folder; give a file name")
+        parent = os.path.dirname(target)
+        if not os.path.isdir(parent):
+            raise ValueError(f"{flag} {path!r}: the folder {parent!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path!r}: the folder {parent!r} is not writable")
+
+
 def summary(r) -> dict:
     """Short figures of a run: peaks, settling, final state, nail depth."""
     from core import metrics
@@ -66,6 +93,10 @@ def cmd_run(a) -> int:
     """`yanksim run`: one headless simulation."""
     import core
 
+    if a.out:
+        if not a.out.endswith((".csv", ".npz")):
+            raise ValueError(f"--out {a.out!r}: must end in .csv or .npz")
+        check_out_path("--out", a.out)
     r = core.simulate(a.scenario, a.force_control, a.duration, **parse_sets(a.set))
     return _write_and_summarise(r, a.out)
 
@@ -74,17 +105,29 @@ def cmd_replay(a) -> int:
     """`yanksim replay FILE`: an input log (GET /api/input-log) run headless, unchanged
     (bit for bit the live run) or with pinned changes (another mode, filter, gains)."""
     import json
+    import os
 
     import core
 
+    if a.out:
+        if not a.out.endswith((".csv", ".npz")):
+            raise ValueError(f"--out {a.out!r}: must end in .csv or .npz")
+        check_out_path("--out", a.out)
     try:
-        with open(a.file) as f:
+        size = os.path.getsize(a.file)
+        if size > MAX_LOG_BYTES:
+            raise ValueError(f"{a.file!r}: {size / 2**20:.0f} MB; an input log is at most "
+                             f"{MAX_LOG_BYTES >> 20} MB")
+        with open(a.file, encoding="utf-8") as f:
             log = json.load(f)
-    except (OSError, json.JSONDecodeError) as e:
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError) as e:
         raise ValueError(f"{a.file!r}: cannot read an input log ({e})") from None
+    except RecursionError:
+        raise ValueError(f"{a.file!r}: nests arrays or objects too deeply to be an input log") from None
     changes = parse_sets(a.set)
     if a.force_control:
         changes["force_control"] = a.force_control
+    log = core.InputLog.from_json(log)  # every check of the log before any work
     return _write_and_summarise(core.replay(log, **changes), a.out)
 
 
