@@ -40,14 +40,17 @@ from .feel import add_feel_route
 from .hosts import HostPolicy
 from .pair import OPERATOR_KINDS
 from .runner import SPEED_RANGE, Runner
+from .stats import RateLimitedLog
 
 log = logging.getLogger("yanksim.api")
 STATIC = Path(__file__).resolve().parent.parent / "static"
 DOCS_ASSETS = Path(fastapi_offline.__file__).resolve().parent / "static"
 MAX_RECORDING_S = 30.0
 MAX_BODY_BYTES = 64 * 1024
+MAX_JSON_DEPTH = 32  # arrays and objects nested deeper: a 400 before any parser recurses
 BODY_TIMEOUT_S = 10.0
 MAX_EXPORTS = 4  # recordings formatted at once; more get a 503 (each holds up to 36 MB)
+MAX_INPUT_LOGS = 2  # input logs sent at once; more get a 503
 PIECE = 2048  # samples per formatted piece: each holds the GIL for about a millisecond
 REDOC_LOGO = b"https://cdn.redoc.ly/redoc/logo-mini.svg"
 # The docs pages load only what this server serves (no CDN, no online validator).
@@ -66,6 +69,19 @@ async def _send_json(send, status: int, detail, headers: tuple = ()) -> None:
 
 class _Duplicate(ValueError):
     pass
+
+
+_JSON_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"')
+
+
+def json_depth(body: bytes) -> int:
+    """How deeply arrays and objects nest in a JSON text (brackets inside strings do not
+    count); linear in the length, no recursion, so a 64 KB body of brackets costs ~1 ms."""
+    if body.count(b"[") + body.count(b"{") <= MAX_JSON_DEPTH:
+        return min(MAX_JSON_DEPTH, body.count(b"[") + body.count(b"{"))
+    b = np.frombuffer(_JSON_STRING.sub(b'""', body), dtype=np.uint8)
+    step = np.isin(b, (ord("["), ord("{"))).astype(np.int32) - np.isin(b, (ord("]"), ord("}")))
+    return int(np.max(np.cumsum(step), initial=0))
 
 
 def _no_duplicates(pairs):
@@ -103,7 +119,11 @@ class RequestGuard:
             except asyncio.TimeoutError:
                 return await _send_json(send, 408, f"request body not received within {BODY_TIMEOUT_S:g} s",
                                         ((b"connection", b"close"),))
-            if body and "json" in headers.get("content-type", ""):
+            ctype = headers.get("content-type", "")
+            if body and (not ctype or "json" in ctype):  # FastAPI reads a body without one as JSON
+                if json_depth(body) > MAX_JSON_DEPTH:
+                    return await _send_json(send, 400, f"JSON nested deeper than {MAX_JSON_DEPTH} levels; "
+                                                       "no request here needs more than 2")
                 try:
                     json.loads(body, object_pairs_hook=_no_duplicates)
                 except _Duplicate as e:
@@ -386,6 +406,19 @@ def _json_pieces(data: np.ndarray) -> Iterator[bytes]:
     yield b"}}"
 
 
+def _input_log_pieces(d: dict, per_piece: int = 200) -> Iterator[bytes]:
+    """An input log's JSON (InputLog.to_json), its inputs formatted ``per_piece`` at a
+    time under the formatting lock (a piece holds the GIL for well under a millisecond)."""
+    inputs = d["inputs"]
+    head = {k: v for k, v in d.items() if k != "inputs"}
+    yield json.dumps(head)[:-1].encode() + b', "inputs": ['
+    for i in range(0, len(inputs), per_piece):
+        with _formatting:
+            text = json.dumps(inputs[i:i + per_piece])[1:-1]
+        yield (b", " if i else b"") + text.encode()
+    yield b"]}"
+
+
 class _Permit:
     """One slot of a semaphore, released once whichever path gets there first."""
 
@@ -429,6 +462,8 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
                               "rule, and changes nothing.")
     app.add_middleware(RequestGuard, policy=policy or HostPolicy())  # (websockets: see add_feel_route)
     exports = threading.BoundedSemaphore(MAX_EXPORTS)
+    input_logs = threading.BoundedSemaphore(MAX_INPUT_LOGS)
+    failures = RateLimitedLog(log, interval_s=5.0)  # one client cannot fill the log with tracebacks
 
     @app.exception_handler(RequestValidationError)
     async def invalid(request, exc: RequestValidationError):
@@ -443,7 +478,7 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
     @app.exception_handler(Exception)
     async def unexpected(request, exc):  # logged, counted and reported; the servers keep running
         runner.errors.add()
-        log.exception("handler failed: %s %s", request.method, request.url.path)
+        failures.warning("handler failed: %s %s", request.method, request.url.path, exc_info=True)
         return JSONResponse({"detail": f"internal error: {type(exc).__name__}: {exc}"}, status_code=500)
 
     # API docs that work offline: Swagger UI and ReDoc assets from fastapi-offline's
@@ -640,12 +675,33 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
     @app.get("/api/input-log", responses={200: {
         "description": "core.replay's input log: a state checkpoint, the parameters, scenario and "
                        "operator then, and every input since with its control step",
-        "content": {"application/json": {"schema": {"type": "object"}}}}})
+        "content": {"application/json": {"schema": {"type": "object"}}}},
+        503: {"description": f"{MAX_INPUT_LOGS} input logs are being sent already: retry"}})
     def input_log(seconds: float = Query(10.0, gt=0, le=MAX_RECORDING_S, allow_inf_nan=False,
                                          description="reach at least N seconds back (or to the last reset)")):
         """The input log of the main run: replay it with ``core.replay(log)`` (bit for bit)
-        or ``yanksim replay FILE --force-control P`` (the same hand through the other mode)."""
-        return JSONResponse(runner.input_log(seconds))
+        or ``yanksim replay FILE --force-control P`` (the same hand through the other mode).
+        At most MAX_INPUT_LOGS are sent at once (more: 503, retry); each is formatted off
+        the runner a piece at a time and streamed. The log holds at most
+        core.replay.MAX_INPUTS inputs and MAX_PARAM_SETS parameter sets: when full it
+        starts again from a fresh checkpoint, so it reaches back less than ``seconds``."""
+        if not input_logs.acquire(blocking=False):
+            raise HTTPException(503, f"{MAX_INPUT_LOGS} input logs are being sent already; retry shortly",
+                                headers={"Retry-After": "1"})
+        permit = _Permit(input_logs)
+        try:
+            log_json = runner.input_log(seconds)
+        except BaseException:
+            permit.release()
+            raise
+
+        def stream(pieces):
+            try:
+                yield from pieces
+            finally:
+                permit.release()
+
+        return _Stream(stream(_input_log_pieces(log_json)), permit, media_type="application/json")
 
     host_policy = policy or HostPolicy()
     add_feel_route(app, runner, lambda host, origin: not host_policy.refusal(host, origin))
