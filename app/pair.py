@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import collections
 import logging
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +83,25 @@ class TwinSpec:
         fc = other_mode(mode) if self.force_control == "other" else \
             mode if self.force_control == SAME else self.force_control
         ch = {k: getattr(self, k) for k in ("architecture", "passivity") if getattr(self, k) != SAME}
-        return main.replace(force_control=fc, **ch)
+        try:
+            return main.replace(force_control=fc, **ch)
+        except ValueError as e:
+            if not ch:
+                raise
+            # the main run's settings were valid: what clashes is the twin's own setting,
+            # which the message would otherwise show as if it were the request's
+            own = " and ".join(f"{k}={v!r}" for k, v in ch.items())
+            raise ValueError(f"{e} (in the compare twin: {own} is the twin's own setting, "
+                             f"not the main run's; change the twin's or stop the twin)") from None
+
+    def fitted(self, main: core.SimParams) -> TwinSpec:
+        """This spec, or, if its own architecture or passivity clashes with ``main``, the
+        spec with those set back to "same" (its force control kept)."""
+        try:
+            self.params(main)
+            return self
+        except ValueError:
+            return TwinSpec(force_control=self.force_control)
 
     def describe(self, main: core.SimParams) -> str:
         """What the twin runs, in the words of the panel (e.g. "P, force-position")."""
@@ -99,6 +118,33 @@ class Advance:
 
     steps: int
     pause: bool = False
+
+
+@dataclass(frozen=True)
+class Probe:
+    """A trial of parameters on throwaway copies (:meth:`SimPair.probe`): immutable
+    inputs, so it runs on any thread (the kernel releases the GIL while it steps)."""
+
+    runs: tuple  # (params, the live state to start from), main run first
+    scenario: core.Scenario
+    operator: str
+    seconds: float
+
+    def run(self) -> str:
+        """'' if every run stays inside the guard for ``seconds`` from its live state and
+        from the scenario start, else what happened."""
+        for p, snap in self.runs:
+            n = max(1, int(self.seconds / p.T_s))
+            for where, start in (("from the current state", snap), ("from the scenario start", None)):
+                sim = core.Simulation(p, self.scenario, buffer=n)
+                sim.set_operator(self.operator)
+                if start is not None:
+                    sim.restore(start)
+                done = len(sim.step(n))
+                if sim.fault:
+                    return (f"the simulation diverges with it {where} ({sim.fault} after "
+                            f"{1e3 * done * p.T_s:.1f} ms)")
+        return ""
 
 
 class SimPair:
@@ -128,7 +174,8 @@ class SimPair:
         self.mode_switches: collections.deque = collections.deque(maxlen=MODE_SWITCHES_KEPT)
         self.fault = ""
         self.faults = 0
-        self._good = params  # the last parameters that ran GOOD_AFTER_S without a fault
+        # the last parameters and twin spec that ran GOOD_AFTER_S together without a fault
+        self._good = (params, TwinSpec())
         self._clean_steps = 0  # steps run since the parameters changed or the last fault
         self._since_fault: int | None = None  # steps run since the last fault (None: none yet)
         self._quick_faults = 0
@@ -165,23 +212,22 @@ class SimPair:
         """Try ``params`` (and ``operator``) for PROBE_S on throwaway copies, from the
         current state and from the scenario start; '' if both stay inside the guard,
         else what happened."""
-        operator = operator or self.main.operator
-        runs = [(params, self.main)]
+        return self.probe(params, operator).run()
+
+    def probe(self, params: core.SimParams, operator: str | None = None) -> Probe:
+        """What :meth:`diverges` runs, taken now (the live states copied, the twin's
+        parameters validated) so that it can run on another thread: it touches nothing
+        live. ValueError if the twin cannot take ``params``."""
+        runs = [(params, self.main.snapshot())]
         if self.twin is not None:
-            runs.append((self.twin_spec.params(params), self.twin))
-        n = max(1, int(self.PROBE_S / params.T_s))
-        for p, live in runs:
-            for where, start in (("from the current state", live.snapshot()),
-                                 ("from the scenario start", None)):
-                sim = core.Simulation(p, self.main.scenario, buffer=n)
-                sim.set_operator(operator)
-                if start is not None:
-                    sim.restore(start)
-                done = len(sim.step(n))
-                if sim.fault:
-                    return (f"the simulation diverges with it {where} ({sim.fault} after "
-                            f"{1e3 * done * p.T_s:.1f} ms)")
-        return ""
+            runs.append((self.twin_spec.params(params), self.twin.snapshot()))
+        return Probe(tuple(runs), self.main.scenario, operator or self.main.operator, self.PROBE_S)
+
+    def probe_key(self) -> tuple:
+        """What a probe taken now depends on: if it differs when the change lands, the
+        probe is taken again (on the runner) rather than trusted."""
+        return (self.main.params, self.twin is not None, self.twin_spec, self.main.operator,
+                self.main.scenario.name, self.epoch)
 
     # -- commands -------------------------------------------------------------------------
     def set_params(self, new: core.SimParams) -> bool:
@@ -201,14 +247,27 @@ class SimPair:
         return period_changed
 
     def set_operator_target(self, x_m: float) -> None:
-        """The hand's target for both runs; grabbing the handle takes over from a button."""
+        """The hand's target for both runs; grabbing the handle takes over from a button.
+        A target refused by either run changes nothing: who acts stays who it was."""
+        if isinstance(x_m, bool) or not isinstance(x_m, (int, float)):
+            raise ValueError(f"target_m={x_m!r}: must be a number")
+        try:
+            x = float(x_m)
+        except OverflowError:
+            x = math.inf
+        for s in self.sims():  # every check first, then every change
+            lo, hi = s.params.master.x_min_m, s.params.master.x_max_m
+            if not (math.isfinite(x) and lo <= x <= hi):
+                shown = x_m if isinstance(x_m, float) or abs(x_m) < 10 ** 30 else f"{x:g}"
+                raise ValueError(f"target_m={shown!r}: must be finite and within the master's travel "
+                                 f"[{lo}, {hi}] m; nothing changed")
         for s in self.sims():
             if s.operator != "hand":
                 s.set_operator("hand")
                 if s is self.main:
                     self.inputs.record("operator", "hand")
-            s.set_operator_target(x_m)
-        self.inputs.record("target", float(x_m))
+            s.set_operator_target(x)
+        self.inputs.record("target", x)
 
     def set_operator(self, kind: str) -> None:
         """Who acts on the master, in both runs."""
@@ -316,7 +375,7 @@ class SimPair:
         self._clean_steps += done
         T = self.main.params.T_s
         if self._clean_steps * T >= self.GOOD_AFTER_S:
-            self._good = self.main.params
+            self._good = (self.main.params, self.twin_spec)
         if self._since_fault is not None:
             self._since_fault += done
             if self.fault and self._since_fault * T >= self.CLEAR_AFTER_S:
@@ -336,13 +395,13 @@ class SimPair:
         pause = False
         if self._quick_faults == 0:
             what = "reset to the scenario start"
-        elif self._quick_faults == 1 and self._good != self.main.params:
-            self._apply_recovery_params(self._good)
-            what = "it diverged again at once: the last parameters that ran were restored, then reset"
+        elif self._quick_faults == 1 and self._good != (self.main.params, self.twin_spec):
+            twin = self._apply_recovery(*self._good)
+            what = f"it diverged again at once: the last parameters that ran were restored{twin}, then reset"
         else:
-            self._apply_recovery_params(
-                core.SimParams().replace(force_control=self.main.force_control))
-            what = "it diverged again at once: Table I's defaults were restored and the run paused"
+            twin = self._apply_recovery(core.SimParams().replace(force_control=self.main.force_control),
+                                        self.twin_spec)
+            what = f"it diverged again at once: Table I's defaults were restored{twin} and the run paused"
             pause = True
         for s in self.sims():
             s.clear_fault()
@@ -353,10 +412,24 @@ class SimPair:
         self._fault_log.warning("fault: %s", self.fault)
         return pause
 
-    def _apply_recovery_params(self, p: core.SimParams) -> None:
+    def _apply_recovery(self, p: core.SimParams, spec: TwinSpec) -> str:
+        """Put ``p`` (and the twin ``spec`` that ran with it) in force, everything worked
+        out before anything changes: a twin setting that clashes with ``p`` (it can: the
+        spec may have changed since ``p`` ran) is set back to "same". Returns what the
+        fault report must add about the twin ('' if nothing)."""
+        fitted = spec.fitted(p)
+        twin_p = fitted.params(p) if self.twin is not None else None  # cannot raise now
+        note = ""
+        if fitted != self.twin_spec:
+            why = ("the twin's own ones clashed with them" if fitted != spec else
+                   "as the twin ran with them")
+            note = (f" (with the twin's architecture={fitted.architecture!r} and passivity="
+                    f"{fitted.passivity!r}: {why})")
         self.main.set_params(p)
-        if self.twin is not None:
-            self.twin.set_params(self.twin_spec.params(p))
+        self.twin_spec = fitted
+        if twin_p is not None:
+            self.twin.set_params(twin_p)
+        return note
 
     def warm(self) -> None:
         """One chunk and one probe through every path, then put everything back: first

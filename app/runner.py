@@ -105,6 +105,7 @@ class Runner:
         self._error_log = RateLimitedLog(log, interval_s=5.0, clock=clock)
         self._version = 0
         self._inline = threading.Lock()  # commands applied on callers' threads, one at a time
+        self._probe_lock = threading.Lock()  # divergence probes, one at a time (off the runner)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
         self.view: RunnerView = self._build_view()
@@ -139,16 +140,35 @@ class Runner:
         core's rules, by what the live runner can keep in real time, and by a trial on
         a copy (a set that diverges at once is refused). A new control period restarts
         the run. Returns the parameters now in force."""
-        def apply(pair: SimPair):
+        def validated(pair: SimPair) -> core.SimParams:
             new = pair.main.params.replace(**changes)  # validates; raises before any change
             pair.check_live(new, twin=pair.twin is not None)
-            why = pair.diverges(new)
-            if why:
-                raise ValueError(f"{_named(changes)}: {why}; nothing changed")
+            return new
+
+        def prepare(pair: SimPair):
+            new = validated(pair)
+            return pair.probe(new), pair.probe_key()
+
+        probe, key = self.command(prepare, changes=False)
+        self._trial(probe, changes)  # off the runner thread: it runs on copies
+
+        def apply(pair: SimPair):
+            new = validated(pair)
+            if pair.probe_key() != key:  # changed meanwhile (another client): try it again, here
+                self._trial(pair.probe(new), changes)
             if pair.set_params(new):
                 self._pacer.set_period(new.T_s)
             return new
         return self.command(apply)
+
+    def _trial(self, probe, changes: dict) -> None:
+        """Run a divergence probe (on the caller's thread, one at a time: a flood of
+        PATCHes costs at most one core's worth of probes, never the runner's time);
+        ValueError if it diverges."""
+        with self._probe_lock:
+            why = probe.run()
+        if why:
+            raise ValueError(f"{_named(changes)}: {why}; nothing changed")
 
     def set_force_control(self, mode: str) -> None:
         """"P" or "PD", live, with no jump in the state (the twin takes the other)."""
@@ -166,10 +186,13 @@ class Runner:
         if kind not in OPERATOR_KINDS:
             raise ValueError(f"operator={kind!r}: must be one of {list(OPERATOR_KINDS)}")
 
+        probe, key = self.command(lambda pair: (pair.probe(pair.main.params, operator=kind),
+                                                pair.probe_key()), changes=False)
+        self._trial(probe, {"operator": kind})
+
         def apply(pair: SimPair):
-            why = pair.diverges(pair.main.params, operator=kind)
-            if why:
-                raise ValueError(f"operator={kind!r}: {why}; nothing changed")
+            if pair.probe_key() != key:
+                self._trial(pair.probe(pair.main.params, operator=kind), {"operator": kind})
             pair.set_operator(kind)
         self.command(apply)
 
