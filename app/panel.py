@@ -30,6 +30,7 @@ import core
 from .callbacks import user_action
 from .charts import LiveCharts
 from .experiments import PRESETS, apply_preset, load_results, verdict_text
+from .gui_guard import guard_of
 from .impact import ImpactView
 from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .panel_channel import add_channel_folder
@@ -297,6 +298,9 @@ class Panel:
         def user(fn):
             return user_action(fn, self._refuse, self.runner.errors)
 
+        guard = guard_of(self.server)  # booleans only as booleans (app.gui_guard): Pause "no" is refused
+        for h, label in ((self.pd, "PD force control"), (self.pause, "Pause"), (self.compare, "Compare")):
+            guard.boolean(h, label)
         self.pd.on_update(user(lambda e: r.set_force_control("PD" if self.pd.value else "P")))
         self.robot.on_click(user(lambda e: r.set_operator("robot")))
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))

@@ -21,6 +21,7 @@ import core
 from core.envelope import RollingEnvelope
 
 from .callbacks import user_action
+from .gui_guard import guard_of
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
@@ -94,6 +95,14 @@ class ChannelFolder:
             lambda e: r.set_compare(r.view.compare, passivity=self.twin_passivity.value)))
         for h, name, (to_param, _) in self._controls:
             h.on_update(user(lambda e, h=h, n=name, f=to_param: r.set_params(**{n: f(h.value)})))
+        # what a client sends is checked before viser applies it (app.gui_guard): the
+        # sliders' own range and the parameter's bounds from SimParams, numbers only
+        guard = guard_of(self.panel.server)
+        for h, name, (to_param, _) in self._controls:
+            guard.number(h, name, core.params.resolve_name(name), to_param)
+        for h, label in ((self.arch, "architecture"), (self.passivity, "passivity"),
+                         (self.twin_arch, "twin architecture"), (self.twin_passivity, "twin passivity")):
+            guard.choice(h, label)
 
     def sync(self, force: bool = False) -> None:
         """Pull the parameters into the controls after a change made elsewhere."""
