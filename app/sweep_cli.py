@@ -18,12 +18,14 @@ finished are written (the others NaN, ``done`` = 0, ``fault`` = -1) and the exit
 from __future__ import annotations
 
 import math
+import os
 import shlex
 import signal
 import sys
 
 import numpy as np
 
+MAX_AXIS_POINTS = 100_000  # values of one lo:hi:N axis (a study runs at most 1e6 anyway)
 _AXIS_RULE = "must be NAME=v1,v2,... or NAME=lo:hi:N or NAME=lo:hi:log:N"
 _RANGE_RULE = "must be NAME=lo:hi or NAME=lo:hi:log"
 
@@ -79,8 +81,8 @@ def parse_axis(item: str) -> tuple[str, list]:
             raise ValueError(f"--grid {item!r}: {_AXIS_RULE}")
         lo_v = _number(lo, f"--grid {item!r}", "lo")
         hi_v = _number(hi, f"--grid {item!r}", "hi")
-        if not n.isdigit() or int(n) < 1:
-            raise ValueError(f"--grid {item!r}: N={n!r} must be an integer >= 1")
+        if not n.isdigit() or not 1 <= int(n) <= MAX_AXIS_POINTS:
+            raise ValueError(f"--grid {item!r}: N={n!r} must be an integer in [1, {MAX_AXIS_POINTS}]")
         try:
             if int(n) == 1:
                 values = [lo_v]
@@ -136,6 +138,16 @@ def build_design(a):
         raise ValueError("give at least one --grid NAME=... or --sample NAME=lo:hi")
     if a.runs is not None and not ranges:
         raise ValueError(f"--runs {a.runs}: only with --sample (a grid has as many runs as cells)")
+    from core.sweep import _MAX_RUNS
+
+    if a.runs is not None and not 1 <= a.runs <= _MAX_RUNS:
+        raise ValueError(f"--runs {a.runs}: must be an integer in [1, {_MAX_RUNS}]")
+    cells = math.prod(len(v) for v in axes.values())
+    total = cells * ((100 if a.runs is None else a.runs) if ranges else 1)
+    if total > _MAX_RUNS:  # counted before the design is built (a 1e9-point grid is 8 GB itself)
+        sizes = " x ".join([str(len(v)) for v in axes.values()] + ([str(100 if a.runs is None else a.runs)]
+                                                                    if ranges else []))
+        raise ValueError(f"the design has {sizes} = {total} runs; a study runs at most {_MAX_RUNS}")
     d = designs.grid(axes)
     if ranges:
         n = 100 if a.runs is None else a.runs
@@ -205,16 +217,26 @@ def run(a) -> int:
     import core
     from core.sweep import METRICS, StudyInterrupted, save
 
-    from .cli import parse_sets
+    from .cli import check_out_path, parse_sets
 
     if a.out and not a.out.endswith(".nc"):
         raise ValueError(f"--out {a.out!r}: must end in .nc (netCDF-4)")
+    if a.out:
+        check_out_path("--out", a.out)  # before the study, not after it
     if a.threads is not None and a.scheduler:
         raise ValueError(f"--threads {a.threads}: only without --scheduler (a worker's own "
                          "--nthreads sets its threads)")
+    for flag, v, lo, hi in (("--threads", a.threads, 1, 1024), ("--batch", a.batch, 1, 1024),
+                            ("--decimate", a.decimate, 1, 10**9)):
+        if v is not None and not lo <= v <= hi:
+            raise ValueError(f"{flag} {v}: must be an integer in [{lo}, {hi}]")
+    if not (math.isfinite(a.duration) and 0 < a.duration <= 3600):
+        raise ValueError(f"--duration {a.duration:g}: must be a number of seconds in (0, 3600]")
     d = build_design(a)
     base = core.SimParams().replace(**parse_sets(a.set)) if a.set else None
     traces = tuple(t.strip() for t in a.traces.split(",")) if a.traces else ()
+    check_memory(d.n_runs, a.duration, (base or core.SimParams()).T_s, len(traces), a.decimate,
+                 a.batch, None if a.scheduler else (a.threads or os.cpu_count() or 1))
     metrics = tuple(a.metric) if a.metric else tuple(METRICS)
     bar = _Bar(d.n_runs, a.progress)
     interrupted = False
@@ -235,6 +257,49 @@ def run(a) -> int:
             signal.signal(signal.SIGINT, previous)
     _print_summary(ds, a.out, interrupted)
     return 130 if interrupted else 0
+
+
+def available_bytes() -> int | None:
+    """Memory the system can give without swapping (Linux: MemAvailable), None if unknown."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def check_memory(runs: int, duration: float, T_s: float, traces: int, decimate: int, batch: int,
+                 threads: int | None, available: int | None = None) -> int:
+    """Refuse a study whose arrays cannot fit, before it starts: every local worker
+    thread holds one block of full-rate samples (at least one run: steps x channels x 8
+    bytes; core.sweep), and the traces of every run are collected here (runs x traces x
+    steps/decimate x 8 bytes, twice while they are gathered). ``threads`` None: the runs
+    go to a cluster, only the traces count here. Returns the bytes counted."""
+    from core.records import N_CHANNELS
+    from core.sweep import _BLOCK_BYTES
+
+    steps = int(round(duration / T_s))
+    run_bytes = steps * N_CHANNELS * 8
+    lanes = max(1, min(batch, _BLOCK_BYTES // max(1, run_bytes)))
+    workers = (threads or 0) * lanes * run_bytes
+    kept = 2 * runs * traces * -(-steps // decimate) * 8
+    need = workers + kept
+    available = available_bytes() if available is None else available
+    if available is not None and need > 0.8 * available:
+        parts = []
+        if workers:
+            parts.append(f"{threads} threads x {lanes} runs x {steps} steps x {N_CHANNELS} channels "
+                         f"x 8 B = {workers / 2**30:.2f} GiB of samples")
+        if kept:
+            parts.append(f"{runs} runs x {traces} traces x {-(-steps // decimate)} samples x 8 B x 2 = "
+                         f"{kept / 2**30:.2f} GiB of traces")
+        raise ValueError(f"the study needs {' + '.join(parts)}, more than 80 % of the "
+                         f"{available / 2**30:.2f} GiB of memory available; shorten --duration, "
+                         "use fewer --threads, fewer runs or traces, or a larger --decimate")
+    return need
 
 
 def command(a) -> str:

@@ -11,10 +11,13 @@ hybrid parameters), and prints a summary. A refused parameter is an error naming
 from __future__ import annotations
 
 import json
+import math
 import sys
 from pathlib import Path
 
 import numpy as np
+
+MAX_POINTS = 10_000  # frequencies of one chart (each a 2x2 solve of the linearised loop)
 
 
 def add_parser(sub) -> None:
@@ -74,8 +77,17 @@ def run(a) -> int:
     import core
     from core.transparency import frequency_grid, transparency
 
-    from .cli import parse_sets
+    from .cli import check_out_path, parse_sets
 
+    # every argument checked before any work (the linearisation, the files)
+    if not 2 <= a.points <= MAX_POINTS:
+        raise ValueError(f"--points {a.points}: must be an integer in [2, {MAX_POINTS}]")
+    for flag, v in (("--fmin", a.fmin), ("--fmax", a.fmax)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"--fmin {a.fmin:g}, --fmax {a.fmax:g}: {flag} must be a finite number > 0")
+    if not a.fmin < a.fmax:
+        raise ValueError(f"--fmin {a.fmin:g}, --fmax {a.fmax:g}: --fmin must be below --fmax")
+    check_out_path("--out", a.out, directory=True)
     changes = parse_sets(a.set)
     if a.architecture:
         changes["architecture"] = a.architecture
