@@ -68,7 +68,9 @@ def test_a_malformed_log_is_refused_by_name():
     with pytest.raises(ValueError, match="kind='teleport'"):
         InputLog.from_json({**d, "inputs": [{"step": 0, "kind": "teleport", "value": 1}]})
     with pytest.raises(ValueError, match="step order"):
-        InputLog.from_json({**d, "inputs": [{"step": 5, "kind": "target", "value": 0.0},
+        InputLog.from_json({**d, "end_step": 10, "inputs": [{"step": 5, "kind": "target", "value": 0.0},
                                             {"step": 4, "kind": "target", "value": 0.0}]})
+    with pytest.raises(ValueError, match="after end_step"):
+        InputLog.from_json({**d, "inputs": [{"step": d["end_step"] + 1, "kind": "target", "value": 0.0}]})
     with pytest.raises(ValueError, match="state"):
         InputLog.from_json({**d, "state": "AAAA"})

@@ -51,7 +51,7 @@ def test_a_latin_hypercube_at_every_grid_cell_with_fixed_parameters(tmp_path):
 @pytest.mark.parametrize("args,message", [
     (["--grid", "w2"], "--grid 'w2': must be NAME=v1,v2,... or NAME=lo:hi:N or NAME=lo:hi:log:N"),
     (["--grid", "w2=0:5"], "--grid 'w2=0:5': must be NAME=v1,v2,..."),
-    (["--grid", "w2=0:5:x"], "--grid 'w2=0:5:x': N='x' must be an integer >= 1"),
+    (["--grid", "w2=0:5:x"], "--grid 'w2=0:5:x': N='x' must be an integer in [1, 100000]"),
     (["--grid", "w2=a:5:3"], "--grid 'w2=a:5:3': lo='a' must be a number"),
     (["--grid", "wall_stiffness_Npm=0:1e6:log:4"], "log range [0.0, 1000000.0]: must have lo > 0"),
     (["--grid", "w2=1,1"], "--grid 'w2=1,1': values must be distinct"),

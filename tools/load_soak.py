@@ -16,6 +16,12 @@ line per second, and 30 s recordings (JSON, 4 at a time, back to back). Reported
 attack: real-time factor (overall, and the lowest 2 s reading), late chunks, longest
 runner gap, the measuring requests' latency and failures, the attack's own answers.
 
+Issue 24's attacks: the feel feed (8 never-reading feel clients, 2 clients sending
+16 MiB messages, a page-like feel client's rate), input-log downloads (8 in parallel
+while the log grows), and a PATCH flood (40/s with the twin on). An idle baseline
+(the same measuring clients, no attack) is taken first in the same run; ``--only``
+picks attacks.
+
 Soak: one viser client and 5 requests per second for --soak-seconds; every 30 s the
 server's resident memory, thread count and drift are sampled. Reported: memory growth
 after warm-up, threads alive, worst drift.
@@ -179,8 +185,136 @@ async def recordings(srv, stop: asyncio.Event, out: dict, parallel: int = 4) -> 
     await asyncio.gather(*(one() for _ in range(parallel)))
 
 
+def _stuck_feel(port: int) -> socket.socket:
+    """A feel client that completes the handshake and never reads again."""
+    import base64
+
+    s = socket.socket()
+    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
+    s.connect(("127.0.0.1", port))
+    key = base64.b64encode(os.urandom(16)).decode()
+    s.sendall((f"GET /ws/feel HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+               f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+               ).encode())
+    s.recv(1024)
+    return s
+
+
+async def feel_attack(srv, stop: asyncio.Event, out: dict, big: int = 2, stuck: int = 8) -> None:
+    """Issue 24 item 1: ``stuck`` feel clients that never read, ``big`` clients sending
+    16 MiB messages back to back (reconnecting when closed), and one page-like feel client
+    whose messages per second (and refused connections) are counted."""
+    import websockets
+
+    url = srv.url.replace("http://", "ws://") + "/ws/feel"
+    socks = [_stuck_feel(srv.port) for _ in range(stuck)]
+    payload = "x" * (16 << 20)
+
+    async def sender():
+        while not stop.is_set():
+            try:
+                async with websockets.connect(url, max_size=None, open_timeout=5) as ws:
+                    while not stop.is_set():
+                        await asyncio.wait_for(ws.send(payload), 10)
+                        out["big_sent"] = out.get("big_sent", 0) + 1
+                        await asyncio.sleep(0.1)
+            except Exception as e:  # closed by the server (1009) or refused (1013): again
+                key = f"big_closed_{getattr(getattr(e, 'rcvd', None), 'code', type(e).__name__)}"
+                out[key] = out.get(key, 0) + 1
+                await asyncio.sleep(0.2)
+
+    async def page():
+        n, t0, first = 0, time.monotonic(), None
+        while not stop.is_set():
+            try:
+                async with websockets.connect(url, open_timeout=5) as ws:
+                    while not stop.is_set():
+                        await asyncio.wait_for(ws.recv(), 5)
+                        n += 1
+                        first = first or time.monotonic()
+            except Exception:
+                out["page_refused_or_dropped"] = out.get("page_refused_or_dropped", 0) + 1
+                await asyncio.sleep(0.5)
+        out["page_msgs_per_s"] = n / (time.monotonic() - t0)
+        out["page_first_msg_after_s"] = (first - t0) if first else None
+
+    try:
+        await asyncio.gather(page(), *(sender() for _ in range(big)))
+    finally:
+        for s in socks:
+            s.close()
+
+
+async def input_log_downloads(srv, stop: asyncio.Event, out: dict, parallel: int = 8) -> None:
+    """Issue 24 item 2: the log grown by hand targets over a feel websocket as fast as the
+    server takes them (about 1000/s) plus 10 PATCHes/s, and after 5 s ``parallel``
+    downloads of GET /api/input-log?seconds=30 back to back."""
+    import websockets
+
+    url = srv.url.replace("http://", "ws://") + "/ws/feel"
+    async with httpx.AsyncClient(base_url=srv.url, timeout=30.0) as c:
+        async def grow():
+            k = 0
+            async with websockets.connect(url) as ws:
+                async def drain():  # read the feed (a client that does not is dropped, item 1)
+                    async for _ in ws:
+                        pass
+                reader = asyncio.create_task(drain())
+                while not stop.is_set():
+                    k += 1
+                    await ws.send(json.dumps({"target_m": 0.01 + (k % 10) * 1e-3}))
+                    if k % 100 == 0:
+                        await c.patch("/api/params", json={"w2": 5.0 + (k % 8) / 10})
+                    await asyncio.sleep(0.001)
+                reader.cancel()
+            out["targets_sent"] = k
+
+        async def download():
+            await asyncio.sleep(5.0)
+            while not stop.is_set():
+                try:
+                    r = await c.get("/api/input-log", params={"seconds": 30})
+                    key = str(r.status_code)
+                    if r.status_code == 200:
+                        out["inputs_max"] = max(out.get("inputs_max", 0), len(r.json()["inputs"]))
+                        out["MB"] = out.get("MB", 0.0) + len(r.content) / 1e6
+                    else:
+                        await asyncio.sleep(0.2)
+                except httpx.HTTPError:
+                    key = "dropped"
+                out[key] = out.get(key, 0) + 1
+
+        await asyncio.gather(grow(), *(download() for _ in range(parallel)))
+
+
+async def patch_flood(srv, stop: asyncio.Event, out: dict, rate: float = 40.0) -> None:
+    """Issue 24 item 6: ``rate`` PATCHes per second with the twin on (each is tried on
+    copies of both runs for 0.1 s before it lands)."""
+    async with httpx.AsyncClient(base_url=srv.url, timeout=10.0) as c:
+        await c.put("/api/compare", json={"on": True})
+        k, t0 = 0, time.perf_counter()
+        try:
+            while not stop.is_set():
+                k += 1
+                try:
+                    r = await c.patch("/api/params", json={"w2": 5.0 + (k % 10) / 10})
+                    out[str(r.status_code)] = out.get(str(r.status_code), 0) + 1
+                except httpx.HTTPError:
+                    out["dropped"] = out.get("dropped", 0) + 1
+                await asyncio.sleep(max(0.0, t0 + k / rate - time.perf_counter()))
+        finally:
+            await c.put("/api/compare", json={"on": False})
+        out["per_s"] = k / (time.perf_counter() - t0)
+
+
+async def idle(srv, stop: asyncio.Event, out: dict) -> None:
+    """No attack: the baseline of the same run."""
+    await stop.wait()
+
+
 ATTACKS = {"nonfinite_bodies": nonfinite_bodies, "never_reading_clients": never_reading_clients,
-           "slowloris": slowloris, "recordings_30s": recordings}
+           "slowloris": slowloris, "recordings_30s": recordings, "feel_attack": feel_attack,
+           "input_log_downloads": input_log_downloads, "patch_flood": patch_flood}
 
 
 # -- phases -----------------------------------------------------------------------------------
@@ -245,12 +379,18 @@ async def main_async(a) -> dict:
         if a.load_seconds:
             out["load"], _ = await phase(srv, 8, 50.0, a.load_seconds)
         if a.attack_seconds:
-            await asyncio.sleep(max(0.0, 31.0 - a.load_seconds))  # a full 30 s ring to record
-            for name in ATTACKS:
+            names = a.only.split(",") if a.only else list(ATTACKS)
+            if "recordings_30s" in names:
+                await asyncio.sleep(max(0.0, 31.0 - a.load_seconds))  # a full 30 s ring to record
+            out["idle baseline"], _ = await phase(srv, 1, 10.0, a.attack_seconds)
+            await asyncio.sleep(2.0)
+            for name in names:
                 out[f"attack: {name}"], _ = await phase(srv, 1, 10.0, a.attack_seconds, attacks=(name,))
                 await asyncio.sleep(2.0)
-            out["attack: all at once"], _ = await phase(srv, 1, 10.0, a.attack_seconds,
-                                                        attacks=tuple(ATTACKS))
+            if not a.only:
+                out["attack: all at once"], _ = await phase(srv, 1, 10.0, a.attack_seconds,
+                                                            attacks=tuple(ATTACKS))
+        out["loadavg_end"] = os.getloadavg()
         if a.soak_seconds:
             soak, samples = await phase(srv, 1, 5.0, a.soak_seconds, sample_every=30.0)
             base = samples[1]["rss_mb"] if len(samples) > 1 else samples[0]["rss_mb"]
@@ -276,6 +416,8 @@ def main() -> int:
     ap.add_argument("--attack-seconds", type=float, default=20.0)
     ap.add_argument("--soak-seconds", type=float, default=600.0)
     ap.add_argument("--root", default=None, help="checkout to run the server from")
+    ap.add_argument("--only", default="", help="comma-separated attacks to run (default: all, then "
+                    "all at once); an idle baseline is measured first either way")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     r = asyncio.run(main_async(a))
