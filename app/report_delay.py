@@ -17,6 +17,8 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
+
 PNG = "delay_passivity.png"
 
 
@@ -73,22 +75,27 @@ def _figure(outdir: Path, tdpa: dict, wave: list[dict], lags: list[dict]) -> str
     fig, ax = plt.subplots(2, 2, figsize=(10, 6.4))
     runs = tdpa["runs"]
     d_ms = 1e3 * tdpa["delay_s"]
+    strong = f"{d_ms:g} ms, TDPA, {tdpa['strong_limit_N']:g} N motors"
     for key, style, label in (("no delay", "k-", "no delay"), ("off", "r-", f"{d_ms:g} ms, plain"),
-                              ("tdpa", "b-", f"{d_ms:g} ms, TDPA")):
+                              ("tdpa", "b-", f"{d_ms:g} ms, TDPA"), ("tdpa, strong motors", "c-", strong)):
         r = runs[key]
         k = slice(None, None, 10)
         ax[0, 0].plot(r.t[k], r.f_s[k], style, lw=0.8, label=label)
         ax[0, 1].plot(r.t[k], 1e3 * r.channel_energy[k], style, lw=0.8, label=label)
+    lim = tdpa["limit_N"]
+    push = abs(float(np.mean(runs["no delay"].f_m[-10_000:])))
+    ax[0, 0].axhline(lim, color="0.4", ls=":", lw=0.8, label=f"{lim:g} N: the motors' force limit")
+    ax[0, 0].axhline(push, color="g", ls="--", lw=0.8, label=f"{push:.1f} N: the operator's push")
     ax[0, 0].set_xlabel("t [s]")
     ax[0, 0].set_ylabel("slave force f_s [N]")
     ax[0, 0].set_title(f"(A) steel wall, paper's scheme, {d_ms:g} ms each way", loc="left", fontsize=9)
-    ax[0, 0].legend(fontsize=7)
-    ax[0, 1].axhline(-1e3 * tdpa["tolerance_J"], color="b", ls=":", lw=0.8, label="TDPA tolerance")
+    ax[0, 0].legend(fontsize=6)
+    ax[0, 1].set_yscale("symlog", linthresh=1e-3)  # mJ: TDPA's zero and plain's -100s both show
+    ax[0, 1].axhline(0.0, color="0.4", lw=0.6)
     ax[0, 1].set_xlabel("t [s]")
-    ax[0, 1].set_ylabel("channel_energy min(W_m, W_s) [mJ]")
-    ax[0, 1].set_ylim(bottom=max(-150.0, ax[0, 1].get_ylim()[0]))
-    ax[0, 1].set_title("(B) passivity observer", loc="left", fontsize=9)
-    ax[0, 1].legend(fontsize=7)
+    ax[0, 1].set_ylabel("channel_energy min(W_m, W_s) [mJ], symlog")
+    ax[0, 1].set_title("(B) passivity observer (linear within +-1 uJ)", loc="left", fontsize=9)
+    ax[0, 1].legend(fontsize=6)
     for sc, mk, col in (("spring", "o", "C0"), ("wall", "s", "C1")):
         rows = [w for w in wave if w["scenario"] == sc]
         d = [1e3 * w["delay_s"] for w in rows]
@@ -141,9 +148,9 @@ def section(cfg, outdir) -> tuple[dict, str]:
     table_s = time.perf_counter() - t1
     lags = DA.lag_table(delays=(0.0, 0.02, 0.05) if quick else (0.0, 0.005, 0.02, 0.05, 0.1),
                         architectures=("acceleration", "force-position") if quick else None)
-    tdpa = DA.passivity_runs(duration=2.0 if quick else 4.0)
+    tdpa = DA.passivity_runs(duration=3.0 if quick else 8.0)
     tdpa_all = DA.tdpa_table(architectures=("acceleration",) if quick else None,
-                             duration=2.0 if quick else 4.0)
+                             duration=3.0 if quick else 8.0)
     t1 = time.perf_counter()
     wave = DA.wave_sweep(delays=(0.0, 0.1, 0.3) if quick else (0.0, 0.01, 0.05, 0.1, 0.2, 0.3, 0.5),
                          cap_s=10.0 if quick else 60.0)
@@ -314,40 +321,55 @@ def markdown(R: dict) -> str:
     tp = R["tdpa"]
     f = tp["figures"]
     d_ms = 1e3 * tp["delay_s"]
+    cols = ("no delay", "off", "tdpa", "tdpa, strong motors")
     L += [f"### TDPA at {d_ms:g} ms on the steel wall", "",
           f"At {d_ms:g} ms each way the paper's scheme rings against the wall (figure A); its "
           "passivity observer shows the energy it generates (figure B). With `passivity=\"tdpa\"` "
-          "each side's observer W = (energy the other side took in, as delayed) - (energy given out "
-          "here) is kept up by a variable damper that stops motion against the external force while "
-          "W < 0. Last second of each run:", "",
-          "| | no delay | plain | TDPA |", "|---|---|---|---|"]
-    rows = (("slave force spread, std [N]", "std_f_s_N", "{:.3f}"),
-            ("lowest observer reading [mJ]", "min_channel_energy_J", "{:.3f}"),
-            ("force tracking error abs(mean(f_m + f_s)) [N]", "force_error_N", "{:.3f}"),
-            ("force tracking error [% of the operator's]", "force_error_pct", "{:.1f}"),
-            ("position error x_m - x_s [mm]", "position_error_m", "{:.3f}"))
-    for label, key, fmt in rows:
-        scale = 1e3 if key in ("min_channel_energy_J", "position_error_m") else 1.0
-        cells = " | ".join(fmt.format(scale * f[k][key]) for k in ("no delay", "off", "tdpa"))
+          "each side observes, at its motor, W = (input energy of the other side, as received) - "
+          "(energy its motor gave out) + (what its controller dissipated), and while W < 0 a damper "
+          "alpha = -W / (T v^2) in series with the motor force takes the deficit out in the same "
+          "period (Hannaford and Ryu 2002; Ryu, Artigas and Preusche 2010; core.passivity). "
+          f"Runs of {tp['duration_s']:g} s, figures over the last second, with Table I's "
+          f"{tp['limit_N']:g} N motors and with {tp['strong_limit_N']:g} N ones:", "",
+          f"| | no delay | plain | TDPA | TDPA, {tp['strong_limit_N']:g} N motors |", "|---|---|---|---|---|"]
+    rows = (("slave force spread, std [N]", "std_f_s_N", "{:.3f}", 1.0),
+            ("lowest observer reading [J]", "min_channel_energy_J", "{:.3g}", 1.0),
+            ("observer below zero after the first contact [%]", "below_zero_pct", "{:.1f}", 1.0),
+            ("slave's command at its force limit [% of the last s]", "slave_at_limit_pct", "{:.1f}", 1.0),
+            ("force tracking error abs(mean(f_m + f_s)) [N]", "force_error_N", "{:.3f}", 1.0),
+            ("force tracking error [% of the operator's]", "force_error_pct", "{:.1f}", 1.0),
+            ("position error x_m - x_s [mm]", "position_error_m", "{:.3f}", 1e3))
+    for label, key, fmt, scale in rows:
+        cells = " | ".join(fmt.format(scale * f[k][key]) for k in cols)
         L.append(f"| {label} | {cells} |")
-    L += ["", f"The observers never read below {1e3 * f['tdpa']['min_channel_energy_J']:.2f} mJ "
-          f"(tolerance {1e3 * tp['tolerance_J']:g} mJ: the outflow of the period or two the damper "
-          "needs to reach the port). The price: the damper holds the master where the delayed impact "
-          "left it, ahead of the slave, so the slave keeps pressing harder than the operator feels: "
-          f"a force tracking error of {f['tdpa']['force_error_pct']:.0f} % (the plain delay-free loop: "
-          f"{f['no delay']['force_error_pct']:.3g} %). TDPA removes the oscillation, not the delay's "
-          "cost in transparency.", ""]
+    t1, t2 = f["tdpa"], f["tdpa, strong motors"]
+    low = min(t1["min_channel_energy_J"], t2["min_channel_energy_J"])
+    L += ["", f"With TDPA the observers never read below {low:.2g} J "
+          f"(round-off) and are below zero in {max(t1['below_zero_pct'], t2['below_zero_pct']):.1f} % of the "
+          "samples at most: the periods where the motor's force limit or a device at rest leaves part "
+          "of a deficit to the next. The slave's command is at its limit in "
+          f"{max(t1['slave_at_limit_pct'], t2['slave_at_limit_pct']):.1f} % of the last second. The ringing "
+          f"falls from {f['off']['std_f_s_N']:.2f} N to a ripple of {t1['std_f_s_N']:.2f} N: the controller "
+          "cancels the motor's push in the periods where a side would give out energy it has not "
+          "received. The price is transparency: a side can give back only what the other took in, so "
+          "the master, carried ahead of the slave by the delayed impact, comes back only slowly, and "
+          f"over the last second the force tracking error is {t1['force_error_pct']:.0f} % "
+          f"({t2['force_error_pct']:.0f} % with the {tp['strong_limit_N']:g} N motors; the delay-free loop "
+          f"{f['no delay']['force_error_pct']:.2g} %).", ""]
     d_all = 1e3 * R["tdpa_all"][0]["delay_s"]
-    L += [f"Every architecture with TDPA at {d_all:g} ms each way (last second):", "",
-          "| architecture | contact | lowest observer reading [mJ] | f_s spread [N] | force error [N] |",
-          "|---|---|---|---|---|"]
+    L += [f"Every architecture TDPA applies to, at {d_all:g} ms each way (last second):", "",
+          "| architecture | contact | lowest observer reading [J] | below zero [%] | slave at its limit [%] "
+          "| f_s spread [N] | force error [N] |", "|---|---|---|---|---|---|---|"]
     for t in R["tdpa_all"]:
-        L.append(f"| {t['architecture']} | {t['scenario']} | {1e3 * t['min_channel_energy_J']:.2f} | "
+        L.append(f"| {t['architecture']} | {t['scenario']} | {t['min_channel_energy_J']:.2g} | "
+                 f"{t['below_zero_pct']:.1f} | {t['slave_at_limit_pct']:.1f} | "
                  f"{t['std_f_s_N']:.3f} | {t['force_error_N']:.3f} |")
-    L += ["", "The observers hold within the tolerance except for force-position against the wall: "
-          "its force-display master, flung by the stiff operator robot, moves faster than its RFOB "
-          "estimate follows, and the observer (which measures the ports through those estimates) "
-          "lags the truth by that much.", "",
+    from core.architectures import ARCHITECTURES, TDPA_ARCHITECTURES
+
+    left = [a for a in ARCHITECTURES if a not in TDPA_ARCHITECTURES]
+    L += ["", f"{', '.join(left)} is refused with TDPA: its master only shows the slave's force, zero "
+          "in free motion, so no energy enters at the master's motor, and a passive controller could "
+          "never let the slave's servo move it.", "",
           "### Wave variables (position-position): passive for any constant delay, with drift", "",
           "Each run goes on until its drift and forces change by less than 0.1 mm and 0.01 N from one "
           "window (1 s, or a round trip) to the next. Predicted drift: F/k_c + D F/b (the slave servo's "

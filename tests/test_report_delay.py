@@ -32,7 +32,7 @@ def test_numbers_in_the_markdown_come_from_the_results(delay):
     nl = wall["nonlinear_stable"], wall["nonlinear_unstable"]
     assert f"{1e3 * wall['nonlinear_s']:.1f} ({nl[0]}/{nl[1]})" in line
     tdpa = res["tdpa"]["figures"]["tdpa"]
-    assert f"a force tracking error of {tdpa['force_error_pct']:.0f} %" in md
+    assert f"over the last second the force tracking error is {tdpa['force_error_pct']:.0f} %" in md
     n_wave = len(re.findall(r"^\| (spring|wall) \| \d+ \|", md, flags=re.M))
     assert n_wave == len(res["wave"])
 
@@ -41,7 +41,9 @@ def test_the_reported_results_say_what_the_issue_asks(delay):
     res, _, _ = delay
     f = res["tdpa"]["figures"]
     assert f["off"]["std_f_s_N"] > 2.0 > 0.3 > f["tdpa"]["std_f_s_N"]  # unstable plain, held by TDPA
-    assert f["tdpa"]["min_channel_energy_J"] >= -res["tdpa"]["tolerance_J"]
+    for k in ("tdpa", "tdpa, strong motors"):  # issue 20: dissipated, never held
+        assert f[k]["min_channel_energy_J"] >= -1e-12 and f[k]["below_zero_pct"] <= 5.0
+        assert f[k]["slave_at_limit_pct"] <= 5.0 and f[k]["force_error_pct"] < 25.0
     assert f["tdpa"]["force_error_N"] > f["no delay"]["force_error_N"]  # the price, reported
     assert all(w["min_wave_energy_J"] >= -1e-12 and not w["fault"] for w in res["wave"])
     four = next(r for r in res["critical_delays"]
