@@ -1,6 +1,8 @@
 """yanksim: a 10 kHz bilateral-teleoperation simulator (PD force control with yank).
 
-`yanksim` alone starts the live web simulator; the other commands run headless."""
+"yanksim" alone starts the live web simulator; the other commands run headless.
+"yanksim params" lists every parameter name with its default and rule (the unit is
+the name's suffix: _m, _N, _Npm, _radps, ...)."""
 
 from __future__ import annotations
 
@@ -131,6 +133,32 @@ def cmd_replay(a) -> int:
     return _write_and_summarise(core.replay(log, **changes), a.out)
 
 
+def cmd_params(a) -> int:
+    """`yanksim params`: every parameter name --set (and the API) accepts, with its
+    default and rule, read from SimParams (the one rule book)."""
+    from core.params import SimParams, constraints, resolve_name
+
+    flat = SimParams().flat()
+    rows = []
+    for name, value in flat.items():
+        path = resolve_name(name) if "." not in name else name
+        rule = constraints(path)
+        if "choices" in rule:
+            text = "one of " + ", ".join(map(str, rule["choices"]))
+        else:
+            sign = {"gt": ">", "ge": ">=", "lt": "<", "le": "<="}
+            text = ", ".join(f"{sign[k]} {v:g}" for k, v in rule.items())
+        rows.append((name, value, text))
+    if a.grep:
+        rows = [r for r in rows if a.grep.lower() in r[0].lower()]
+        if not rows:
+            raise ValueError(f"--grep {a.grep!r}: no parameter name contains it")
+    width = max(len(r[0]) for r in rows)
+    for name, value, text in rows:
+        print(f"{name:<{width}}  {value!s:<14}  {text}")
+    return 0
+
+
 def cmd_bench(a) -> int:
     """`yanksim bench`: the kernel's speed figures."""
     from . import bench
@@ -156,18 +184,40 @@ def cmd_serve(a) -> int:
                         head_timeout_s=a.head_timeout)
 
 
+def force_control(text: str) -> str:
+    """A force-control mode in any case ("p", "Pd"): the canonical name."""
+    from core.params import FORCE_CONTROL_MODES
+
+    for m in FORCE_CONTROL_MODES:
+        if text.strip().upper() == m.upper():
+            return m
+    raise argparse.ArgumentTypeError(f"{text!r}: must be one of {', '.join(FORCE_CONTROL_MODES)} "
+                                     f"(any case)")
+
+
+class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpFormatter):
+    """Every option's default in its help line (where it has one); descriptions kept as
+    written."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, False) or action.default is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
+
+
 def _serve_args(p) -> None:
     import core
     from core.params import FORCE_CONTROL_MODES
 
     from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS
 
-    p.add_argument("--host", default="127.0.0.1", help="interface for both servers (default 127.0.0.1; "
-                   "anything else is reachable from other hosts and prints a warning)")
+    p.add_argument("--host", default="127.0.0.1", help="interface for both servers (anything but the "
+                   "loopback is reachable from other hosts and prints a warning)")
     p.add_argument("--port", type=int, default=8000, help="FastAPI port (the page and the API)")
     p.add_argument("--viser-port", type=int, default=8080, help="viser (3D scene) port")
-    p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS))
-    p.add_argument("--force-control", default="PD", choices=list(FORCE_CONTROL_MODES))
+    p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS), help="what the slave meets")
+    p.add_argument("--force-control", default="PD", type=force_control, metavar="|".join(FORCE_CONTROL_MODES),
+                   help="force control: P or PD (any case)")
     p.add_argument("--open", action="store_true", help="open a browser")
     p.add_argument("--allow-host", action="append", metavar="NAME",
                    help="a host name browsers may use for this server besides the loopback names and "
@@ -182,19 +232,19 @@ def build_parser() -> argparse.ArgumentParser:
     """The `yanksim` argument parser, one subcommand per cmd_* function."""
     import core
 
-    p = argparse.ArgumentParser(prog="yanksim", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(prog="yanksim", description=__doc__, formatter_class=_Help)
     sub = p.add_subparsers(dest="cmd")
     sv = sub.add_parser("serve", help="the live web simulator (the default)")
     _serve_args(sv)
     sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="one headless simulation; prints a summary")
-    r.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS))
-    r.add_argument("--force-control", default="PD", choices=list(core.FORCE_CONTROL_MODES))
+    r.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS), help="what the slave meets")
+    r.add_argument("--force-control", default="PD", type=force_control,
+                   metavar="|".join(core.FORCE_CONTROL_MODES), help="force control: P or PD (any case)")
     r.add_argument("--duration", type=float, default=2.0, help="seconds of simulated time")
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override, e.g. --set w2=10 --set slave.mass_kg=0.5 "
-                        "--set x_m0=0.01 (names: SimParams().flat())")
+                        "--set x_m0=0.01 (the names: yanksim params)")
     r.add_argument("--out", help="write the samples to FILE.csv or FILE.npz")
     r.set_defaults(fn=cmd_run)
     b = sub.add_parser("bench", help="speed of the kernel (steps/s, JIT, sweep scaling)")
@@ -208,8 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.set_defaults(fn=cmd_reproduce)
     rl = sub.add_parser("replay", help="run an input log of the live app (GET /api/input-log) headless")
     rl.add_argument("file", help="the input log (JSON)")
-    rl.add_argument("--force-control", choices=list(core.FORCE_CONTROL_MODES),
-                    help="replay the same hand input in this mode")
+    rl.add_argument("--force-control", type=force_control, metavar="|".join(core.FORCE_CONTROL_MODES),
+                    help="replay the same hand input in this mode (any case; default: the log's own)")
     rl.add_argument("--set", action="append", metavar="NAME=VALUE",
                     help="a parameter pinned for the whole replay, e.g. --set w2=10")
     rl.add_argument("--out", help="write the samples to FILE.csv or FILE.npz")
@@ -220,6 +270,17 @@ def build_parser() -> argparse.ArgumentParser:
     from . import transparency_cli  # `yanksim transparency` (issue 13)
 
     transparency_cli.add_parser(sub)
+    pa = sub.add_parser("params", help="list every parameter name with its default and rule")
+    pa.add_argument("--grep", metavar="TEXT", help="only the names that contain TEXT")
+    pa.set_defaults(fn=cmd_params)
+    for sp in sub.choices.values():
+        # one help style for every subcommand: defaults shown, no markup, P/PD in any case
+        sp.formatter_class = _Help
+        if sp.description:
+            sp.description = sp.description.replace("``", '"').replace("`", '"')
+        for act in sp._actions:
+            if act.dest == "force_control":
+                act.type, act.choices, act.metavar = force_control, None, "|".join(core.FORCE_CONTROL_MODES)
     return p
 
 
@@ -229,7 +290,11 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["serve", *argv]  # `yanksim` alone is `yanksim serve`
-    a = p.parse_args(argv)
+    a, extra = p.parse_known_args(argv)
+    if extra:
+        # a mistyped option of a subcommand: answered with that subcommand's usage
+        sp = p._subparsers._group_actions[0].choices.get(a.cmd) if a.cmd else None
+        (sp or p).error(f"unrecognized arguments: {' '.join(extra)}")
     try:
         return a.fn(a)
     except ValueError as e:

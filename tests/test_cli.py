@@ -43,3 +43,42 @@ def test_bench_json_has_the_figures():
                                      for m in ("P", "PD")}
     assert all(v > 0 for v in r["steps_per_s"].values())
     assert r["jit_over_python"] > 1 and r["jit_cached_s"] > 0
+
+
+def test_help_shows_defaults_and_no_markup():
+    """Issue 23 item 9: every subcommand's help gives its defaults and no raw backticks."""
+    for cmd in ("run", "serve", "replay", "sweep", "transparency", "reproduce", "bench", "params"):
+        p = yanksim(cmd, "--help")
+        assert p.returncode == 0, (cmd, p.stderr)
+        assert "`" not in p.stdout, cmd
+    assert "(default: wall)" in yanksim("run", "--help").stdout
+    assert "(default: 127.0.0.1)" in yanksim("serve", "--help").stdout
+
+
+def test_force_control_is_accepted_in_any_case():
+    for text in ("p", "Pd", "pd"):
+        p = yanksim("run", "--force-control", text, "--duration", "0.05")
+        assert p.returncode == 0, (text, p.stderr)
+        assert f"force_control: {text.upper()}" in p.stdout
+    p = yanksim("run", "--force-control", "pid")
+    assert p.returncode == 2 and "'pid': must be one of P, PD (any case)" in p.stderr
+
+
+def test_params_lists_every_name_with_default_and_rule():
+    import core
+
+    p = yanksim("params")
+    assert p.returncode == 0, p.stderr
+    names = [ln.split()[0] for ln in p.stdout.splitlines() if ln.strip()]
+    assert names == list(core.SimParams().flat())
+    line = next(ln for ln in p.stdout.splitlines() if ln.startswith("environment.wall_stiffness_Npm "))
+    assert "100000.0" in line and "> 0" in line
+    assert "one of acceleration, position-position" in yanksim("params", "--grep", "architecture").stdout
+    bad = yanksim("params", "--grep", "nothing-like-this")
+    assert bad.returncode == 2 and "no parameter name contains it" in bad.stderr
+
+
+def test_a_mistyped_option_is_answered_with_its_subcommands_usage():
+    p = yanksim("run", "--duraton", "1")
+    assert p.returncode == 2
+    assert p.stderr.startswith("usage: yanksim run ") and "unrecognized arguments: --duraton 1" in p.stderr
