@@ -355,7 +355,12 @@ def markdown(R: dict) -> str:
           "the master, carried ahead of the slave by the delayed impact, comes back only slowly, and "
           f"over the last second the force tracking error is {t1['force_error_pct']:.0f} % "
           f"({t2['force_error_pct']:.0f} % with the {tp['strong_limit_N']:g} N motors; the delay-free loop "
-          f"{f['no delay']['force_error_pct']:.2g} %).", ""]
+          f"{f['no delay']['force_error_pct']:.2g} %).", "",
+          "The delay-free loop's observer reads below zero too "
+          f"({f['no delay']['min_channel_energy_J']:.2g} J, in "
+          f"{f['no delay']['below_zero_pct']:.0f} % of the "
+          "samples after the first contact): at its motors the paper's scheme gives out more energy than "
+          "it takes in even without delay, though it is stable, so TDPA acts on it at zero delay too.", ""]
     d_all = 1e3 * R["tdpa_all"][0]["delay_s"]
     L += [f"Every architecture TDPA applies to, at {d_all:g} ms each way (last second):", "",
           "| architecture | contact | lowest observer reading [J] | below zero [%] | slave at its limit [%] "
