@@ -167,6 +167,39 @@ def port_passivity(s, p, T, u_m, u_s, e_in_s_rx, e_in_m_rx):
 
 
 @njit(cache=True, inline="always")
+def physics(s, p, u_m, u_s, u_r, x_t):
+    """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
+    true motor forces (u_m, u_s, u_r) [N] held and the hand target x_t [m]. Returns the
+    operator's and the environment's force at the first sub-step (the sample's)."""
+    d = p.derived
+    op = d.operator
+    po = p.operator
+    m, sl, rb = s.master, s.slave, s.robot
+    dt = d.dt
+    env = d.environment
+    xm, vm, xs, vs, xr, vr = m.x, m.v, sl.x, sl.v, rb.x, rb.v
+    depth = s.nail_depth
+    f_op0 = 0.0
+    f_env0 = 0.0
+    for j in range(p.substeps):
+        f_op = operator_force(op, x_t, xm, vm, xr, vr, po)
+        f_env, depth = environment_force(env, xs, vs, depth, p.environment)
+        if j == 0:
+            f_op0 = f_op
+            f_env0 = f_env
+        vm += dt * acceleration(xm, vm, u_m, -f_op, p.master)
+        vs += dt * acceleration(xs, vs, u_s, f_env, p.slave)
+        if op == ROBOT:
+            vr += dt * acceleration(xr, vr, u_r, f_op, p.robot)  # the link pulls it back
+            xr += dt * vr
+        xm += dt * vm
+        xs += dt * vs
+    m.x, m.v, sl.x, sl.v, rb.x, rb.v = xm, vm, xs, vs, xr, vr
+    s.nail_depth = depth
+    return f_op0, f_env0
+
+
+@njit(cache=True, inline="always")
 def control_period(s, p, o):
     """Advance state record s one control period under parameters p; write the sample
     (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
@@ -200,27 +233,7 @@ def control_period(s, p, o):
         u_r = motor_force(rb, p.robot, robot_acceleration(rb.f, rb.x_enc, rb.v_est, x_t,
                                                           p.robot.mass_n_kg, po))
     # 5: physics sub-steps, motor forces held
-    dt = d.dt
-    env = d.environment
-    xm, vm, xs, vs, xr, vr = m.x, m.v, sl.x, sl.v, rb.x, rb.v
-    depth = s.nail_depth
-    f_op0 = 0.0
-    f_env0 = 0.0
-    for j in range(p.substeps):
-        f_op = operator_force(op, x_t, xm, vm, xr, vr, po)
-        f_env, depth = environment_force(env, xs, vs, depth, p.environment)
-        if j == 0:
-            f_op0 = f_op
-            f_env0 = f_env
-        vm += dt * acceleration(xm, vm, u_m, -f_op, p.master)
-        vs += dt * acceleration(xs, vs, u_s, f_env, p.slave)
-        if op == ROBOT:
-            vr += dt * acceleration(xr, vr, u_r, f_op, p.robot)  # the link pulls it back
-            xr += dt * vr
-        xm += dt * vm
-        xs += dt * vs
-    m.x, m.v, sl.x, sl.v, rb.x, rb.v = xm, vm, xs, vs, xr, vr
-    s.nail_depth = depth
+    f_op0, f_env0 = physics(s, p, u_m, u_s, u_r, x_t)
     s.step += 1
     # the sample
     o.t = t
@@ -229,7 +242,7 @@ def control_period(s, p, o):
     o.f_m, o.f_s = m.f, sl.f
     o.yank_m, o.yank_s = m.yank, sl.yank
     o.f_op, o.f_env = f_op0, f_env0
-    o.nail_depth = depth
+    o.nail_depth = s.nail_depth
     o.target = x_t
     o.u_m, o.u_s = m.u, sl.u
     lk = s.link

@@ -20,6 +20,10 @@ from .plant import encoder
 from .records import CHANNELS, N_CHANNELS, new_samples, new_state, pack
 from .scenarios import Scenario, get_scenario
 
+# samples per kernel call of Simulation.step_array: 4096 x 128 bytes, half a megabyte,
+# stays in the core's L2 cache until it is copied out
+CHUNK = 4096
+
 
 def samples_csv(data: np.ndarray, comment: str = "") -> str:
     """Channels x samples (core.records.CHANNELS order) as CSV text with a header line."""
@@ -126,7 +130,7 @@ class Simulation:
         self._robot_x = plain["robot"]["x"]
         self.P = pack(self._params, self._scenario.environment, self._operator)
         self._script = _script(self._scenario, self._params)
-        self._set_buffer(buffer)
+        self._set_buffer(min(int(buffer), CHUNK))
         self._last = np.zeros(N_CHANNELS)
         self.reset()
 
@@ -227,10 +231,21 @@ class Simulation:
         n = int(n)
         if n < 0:
             raise ValueError(f"n={n}: must be >= 0")
-        if n > self._buf.shape[0]:
-            self._set_buffer(n)
-        done = advance_scripted(self.S, self.P, self._buf, 0, n, *self._script) if n else 0
-        out = self._flat[:done].T.copy()  # a copy always (one sample's rows are contiguous already)
+        if n > self._buf.shape[0] and self._buf.shape[0] < CHUNK:
+            self._set_buffer(min(n, CHUNK))
+        out = np.empty((N_CHANNELS, n))
+        done = 0
+        while done < n:
+            # chunk by chunk, so the samples are turned into channel rows while they are
+            # still in cache: one transposing copy of a whole long run from memory cost
+            # as much as 40 % of the kernel's own time
+            m = min(n - done, self._buf.shape[0])
+            got = advance_scripted(self.S, self.P, self._buf, 0, m, *self._script)
+            out[:, done:done + got] = self._flat[:got].T
+            done += got
+            if got < m:
+                out = out[:, :done].copy()
+                break
         if done:
             self._last[:] = out[:, -1]
         return out
