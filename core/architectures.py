@@ -104,34 +104,34 @@ TDPA_ARCHITECTURES = tuple(a for a in ARCHITECTURES if a != "force-position")
 ACCEL_DAMPING_NSPM = 18.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def acceleration_master(e_p, e_v, e_f, e_y, c, d, m_n):
     """c_m = m_n a_m, eq. (32) with the scaled sigmas."""
     return m_n * desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
                                        d.sigma1, d.sigma2, d.sigma3)[0]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def acceleration_slave(e_p, e_v, e_f, e_y, c, d, m_n):
     """c_s = m_n a_s, eq. (33) with the scaled sigmas."""
     return m_n * desired_accelerations(e_p, e_v, e_f, e_y, c.y1, c.w1, c.y2, d.w2,
                                        d.sigma1, d.sigma2, d.sigma3_s)[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def position_pd(e_p, e_v, c, m_n):
     """m_n (y1 e_p + w1 e_v): the position channel's force [N] on a mass m_n (eq. 27)."""
     return m_n * (c.y1 * e_p + c.w1 * e_v)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wave_pd_force(x_sd, x_s, u_w, v_s, k, dmp, b, sqrt_2b):
     """The slave servo force of position-position in wave mode, F_s = k (x_sd - x_s) +
     dmp (v_sd - v_s) with v_sd = (sqrt(2b) u_w - F_s)/b (core.passivity), solved for F_s."""
     return (k * (x_sd - x_s) + dmp * (sqrt_2b * u_w / b - v_s)) / (1.0 + dmp / b)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def lag_derivative(est, v_prev, v_now, inv_T, one_minus_a):
     """The derivative of a sampled velocity through a first-order lag: new estimate."""
     return est + one_minus_a * ((v_now - v_prev) * inv_T - est)

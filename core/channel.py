@@ -48,7 +48,7 @@ _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(
 _INV_2_53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _mix(z):
     """splitmix64's output function (a bijection of 64-bit words)."""
     z = (z ^ (z >> _S30)) * _M1
@@ -56,7 +56,7 @@ def _mix(z):
     return z ^ (z >> _S31)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def uniform(lk):
     """Next number of the generator whose state is ``lk.rng``, uniform in [0, 1)."""
     lk.rng += _GOLDEN
@@ -68,7 +68,7 @@ def seed_state(seed: int) -> np.uint64:
     return np.uint64(int(seed) % (1 << 64))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _hold(d, slot):
     d.rx_x = d.ring[slot, X]
     d.rx_v = d.ring[slot, V]
@@ -77,7 +77,7 @@ def _hold(d, slot):
     d.rx_e = d.ring[slot, E]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def transfer(d, lk, k, delay, jitter, loss, ideal, x, v, f, aux, e):
     """Send this period's packet (x, v, f, aux, e) into direction ``d`` (a LINK_DIR record)
     and deliver, into ``d.rx_*``, every packet that has arrived by period k.

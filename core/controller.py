@@ -35,7 +35,7 @@ from numba import njit
 FORCE_CONTROL_MODES = ("P", "PD")  # P: w2 = 0 in the same law
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def desired_accelerations(e_p, e_v, e_f, e_y, y1, w1, y2, w2, sigma1, sigma2, sigma3):
     """(a_m, a_s) of eqs. (32)-(33). Works on scalars and on numpy arrays alike."""
     pos = w1 * e_v + y1 * e_p

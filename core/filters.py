@@ -47,7 +47,7 @@ def check_alpha_beta_gamma(alpha: float, beta: float, gamma: float) -> None:
         )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def abg_step(q, qd, qdd, meas, T, alpha, beta, gamma):
     """One predict (34)-(36) + update (37)-(39) step; returns the smoothed (q, qd, qdd)."""
     qp = q + T * qd + 0.5 * T * T * qdd  # (34)
@@ -84,7 +84,7 @@ def alpha_beta_gamma(signal, T: float, alpha: float, beta: float, gamma: float):
     return value, rate, accel
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def euler_lp_step(prev, y1, y2, y3, meas, inv_T, a):
     """Backward Euler derivative then three first-order lags of pole ``a`` = exp(-wc T).
 
@@ -97,7 +97,7 @@ def euler_lp_step(prev, y1, y2, y3, meas, inv_T, a):
     return meas, y1, y2, y3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def yank_step(ps, T, inv_T, alpha, beta, gamma, a_lp, use_lp):
     """Both differentiators of one plant's RFOB force ps.f; ps.yank takes the abg rate
     (the paper's proposal) or, with use_lp, the Euler + low-pass baseline."""

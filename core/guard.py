@@ -26,7 +26,7 @@ FAULTS = {
 }
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def plant_fault(ps, pp):
     """Fault code of one plant's state record ``ps`` against its parameters ``pp``."""
     if not (math.isfinite(ps.x) and math.isfinite(ps.v) and math.isfinite(ps.f)

@@ -61,8 +61,9 @@ def _estimate(ps, pp, p, a_v, inv_T):
 @njit(cache=True, inline="always")
 def bilateral(s, p, T, inv_T):
     """Step 4 of the period: the link between the sides. Returns the motor force commands
-    (u_m, u_s), saturated and passed through the passivity controller when it is on
-    (:func:`port_passivity`), and leaves the passivity observers in s.link.po_m, po_s.
+    (u_m, u_s) before saturation and the other side's input energy as each side holds it
+    (e_in_s at the master, e_in_m at the slave, in its own frame) [J]: what
+    :func:`port_passivity` takes next (one call site, so it is compiled once).
 
     Each side computes in its own frame from its own signals and what it holds of the
     other's (``rx_*``, scaled by the derived x_/f_/e_ factors, 1 without scaling)."""
@@ -79,8 +80,8 @@ def bilateral(s, p, T, inv_T):
             a_m, a_s = desired_accelerations(m.x_enc - sl.x_enc, m.v_est - sl.v_est, m.f + sl.f,
                                              m.yank + sl.yank, c.y1, c.w1, c.y2, d.w2,
                                              d.sigma1, d.sigma2, d.sigma3)
-            return port_passivity(s, p, T, p.master.mass_n_kg * a_m + m.f_dis,
-                             p.slave.mass_n_kg * a_s + sl.f_dis, lk.e_in_s, lk.e_in_m)
+            return (p.master.mass_n_kg * a_m + m.f_dis, p.slave.mass_n_kg * a_s + sl.f_dis,
+                    lk.e_in_s, lk.e_in_m)
         x_s, v_s, f_s, y_s = sl.x_enc, sl.v_est, sl.f, sl.yank
         x_m, v_m, f_m, y_m = m.x_enc, m.v_est, m.f, m.yank
         w_s, w_m = lk.wave_s, lk.wave_m
@@ -136,8 +137,8 @@ def bilateral(s, p, T, inv_T):
     u_m = c_m + m.f_dis if dob_m else c_m
     u_s = c_s + sl.f_dis if dob_s else c_s
     if d.direct:
-        return port_passivity(s, p, T, u_m, u_s, lk.e_in_s, lk.e_in_m)
-    return port_passivity(s, p, T, u_m, u_s, d.e_s2m * lk.s2m.rx_e, d.e_m2s * lk.m2s.rx_e)
+        return u_m, u_s, lk.e_in_s, lk.e_in_m
+    return u_m, u_s, d.e_s2m * lk.s2m.rx_e, d.e_m2s * lk.m2s.rx_e
 
 
 @njit(cache=True, inline="always")
@@ -217,7 +218,8 @@ def control_period(s, p, o):
     yank_step(m, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
     yank_step(sl, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
     # 4: the link: channel, architecture (eqs. 18-19, 31-33 by default), passivity
-    c_m, c_s = bilateral(s, p, T, inv_T)
+    c_m, c_s, e_in_s_rx, e_in_m_rx = bilateral(s, p, T, inv_T)
+    c_m, c_s = port_passivity(s, p, T, c_m, c_s, e_in_s_rx, e_in_m_rx)
     u_m = actuate(m, p.master, c_m)
     u_s = actuate(sl, p.slave, c_s)
     # the operator: a scripted or commanded hand target through the hand's lag

@@ -19,14 +19,14 @@ from numba import njit
 from .plant import friction
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observer_step(z, u, v, g_mn, one_minus_a):
     """Advance the estimator one period; returns (z, estimate)."""
     z = z + one_minus_a * (u + g_mn * v - z)
     return z, z - g_mn * v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def estimate_forces(ps, pp, g_dis, g_reac, a_dis, a_reac):
     """DOB (eqs. 5-8) and RFOB (eq. 9) of one plant from its last command ps.u and its
     velocity estimate, into ps.f_dis and ps.f."""

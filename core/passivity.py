@@ -101,7 +101,7 @@ TOLERANCE_J = 5e-3  # the most the observers may read below zero: ~2 ms of a 2 W
 ENERGY_QUANTUM_J = 1e-3
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def port_energy(e_in, e_out, pending, dE):
     """(E_in, E_out, pending) after an energy dE [J] entered the port (out if negative).
 
@@ -117,7 +117,7 @@ def port_energy(e_in, e_out, pending, dE):
     return e_in, e_out, pending
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def observer(e_in_other, e_out, pending, e_pc):
     """The passivity observer of one side, W = E_in,other - E_out + pending + E_pc [J]: the
     energy the other side has been seen to take in (as received), less what this side
@@ -126,7 +126,7 @@ def observer(e_in_other, e_out, pending, e_pc):
     return e_in_other - e_out + pending + e_pc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def damper(u, v, W, T, u_max):
     """The impedance-type passivity controller at one motor port: (u', dissipated).
 
@@ -145,13 +145,13 @@ def damper(u, v, W, T, u_max):
     return out, T * (u - out) * v
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wave_master(v_m, v_w, b, sqrt_2b):
     """(F_m, u_w): the force the master displays against v_m and the wave it sends."""
     return b * v_m - sqrt_2b * v_w, sqrt_2b * v_m - v_w
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wave_slave(u_w, f_s, b, sqrt_2b):
     """(v_sd, v_w): the velocity command decoded at the slave and the wave it returns,
     for a returned force f_s."""

@@ -1,6 +1,7 @@
 """What one control period costs, part by part, on this tree and on older commits.
 
-    python tools/period_cost.py [--commits 73cd22d 76b6df3] [--rounds 3] [--out docs/performance/period_cost.md]
+    python tools/period_cost.py [--commits 73cd22d 76b6df3] [--rounds 3]
+        [--out docs/performance/period_cost.md]
 
 Two measurements per release, each in its own child process (its ``core`` extracted
 with ``git archive``; this tree as it is), rounds alternating between releases, best of
@@ -112,8 +113,8 @@ def p_link(S, P, n):
     inv_T = 1.0 / T
     acc = 0.0
     for i in range(n):
-        u_m, u_s = K.bilateral(s, p, T, inv_T)
-        acc += u_m + u_s
+        r = K.bilateral(s, p, T, inv_T)  # (u_m, u_s) at 76b6df3, then the received energies too
+        acc += r[0] + r[1]
     return acc
 
 @njit(nogil=True)
@@ -450,7 +451,8 @@ for sc in ("wall", "free", "nail"):
         for sub in (10, 1):
             best = 1e9
             for _ in range(3):
-                sim = core.Simulation(core.SimParams().replace(force_control=mode, substeps=sub), sc, buffer=1)
+                sim = core.Simulation(core.SimParams().replace(force_control=mode, substeps=sub), sc,
+                                      buffer=1)
                 o = np.zeros((N_CHANNELS, N))
                 K.advance(sim.S, sim.P, o, 0, 10)
                 t = time.perf_counter(); K.advance(sim.S, sim.P, o, 0, N)

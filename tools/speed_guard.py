@@ -51,10 +51,10 @@ for name, sc, op in cases:
         t = time.perf_counter()
         r = run(sc, op, mode, 10.0)
         dt = time.perf_counter() - t
-        assert len(r.t) == %d, (name, mode, len(r.t))
-        res[name + "/" + mode] = %d / dt
+        assert len(r.t) == PERIODS, (name, mode, len(r.t))
+        res[name + "/" + mode] = PERIODS / dt
 print(json.dumps(res))
-""" % (PERIODS, PERIODS)
+""".replace("PERIODS", str(PERIODS))
 
 
 def extract(commit: str, into: str) -> str:
