@@ -195,6 +195,88 @@ def vectorisation_ceiling(substeps: int = 200_000) -> dict:
     return {"ns_per_substep_one_lane": one, "ns_per_substep_lanes_innermost": soa, "speedup": one / soa}
 
 
+# -- the speed guard: this tree's kernel against the first release, through core.simulate
+# (tools/speed_guard.py is its command line)
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FIRST_RELEASE = "73cd22d"
+PERIODS = 100_000  # duration 10 s at 10 kHz
+# (case, scenario, operator for this tree; None: the scenario's). The first release's
+# wall scenario is the 5.8 N force source; today's is the operator robot.
+GUARD_CASES = (("wall-5.8N", "wall", "constant"), ("free", "free", None), ("nail", "nail", None))
+
+_GUARD_CHILD = """
+import inspect, json, os, sys, time
+import core
+cases = json.loads(sys.argv[1])
+has_op = "operator" in inspect.signature(core.simulate).parameters
+def run(sc, op, mode, duration):
+    kw = {"operator": op} if (has_op and op) else {}
+    return core.simulate(sc, mode, duration=duration, **kw)
+for name, sc, op in cases:  # compile (or load from the cache) outside the clock
+    run(sc, op, "PD", 0.001)
+res = {}
+for name, sc, op in cases:
+    for mode in ("P", "PD"):
+        t = time.perf_counter()
+        r = run(sc, op, mode, 10.0)
+        dt = time.perf_counter() - t
+        assert len(r.t) == PERIODS, (name, mode, len(r.t))
+        res[name + "/" + mode] = PERIODS / dt
+print(json.dumps(res))
+""".replace("PERIODS", str(PERIODS))
+
+
+def _extract(commit: str, into: str) -> str:
+    """The commit's ``core`` in a new directory under ``into``; returns its path."""
+    path = os.path.join(into, commit)
+    os.mkdir(path)
+    archive = subprocess.run(["git", "archive", commit, "core"], cwd=_ROOT, check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", path], input=archive, check=True)
+    return path
+
+
+def _guard_child(path: str, cache: str, cases=GUARD_CASES) -> dict:
+    env = dict(os.environ, PYTHONPATH=path, NUMBA_CACHE_DIR=cache)
+    out = subprocess.run([sys.executable, "-c", _GUARD_CHILD, json.dumps(cases)], cwd=path, env=env,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def versus_first_release(base: str = FIRST_RELEASE, rounds: int = 5, tree: str | None = None) -> dict:
+    """Best rate [periods/s] of each case for the base commit and this tree (or ``tree``),
+    ``rounds`` alternating child processes each, and their ratios; load averages before
+    and after."""
+    res: dict = {"base": base, "rounds": rounds, "periods": PERIODS, "substeps": 10,
+                 "load_before": [round(x, 2) for x in os.getloadavg()]}
+    with tempfile.TemporaryDirectory(prefix="yanksim-guard-") as tmp:
+        paths = {"base": _extract(base, tmp), "new": tree or _ROOT}
+        caches = {k: os.path.join(tmp, "cache_" + k) for k in paths}
+        best: dict = {"base": {}, "new": {}}
+        for k in paths:  # compile into each cache once (first child), outside the rounds
+            _guard_child(paths[k], caches[k], GUARD_CASES[:1])
+        for r in range(rounds):
+            for k in (("base", "new") if r % 2 == 0 else ("new", "base")):
+                for case, v in _guard_child(paths[k], caches[k]).items():
+                    best[k][case] = max(best[k].get(case, 0.0), v)
+    res["load_after"] = [round(x, 2) for x in os.getloadavg()]
+    res["base_rate"], res["new_rate"] = best["base"], best["new"]
+    res["ratio"] = {c: best["new"][c] / best["base"][c] for c in best["base"]}
+    res["geomean"] = math.exp(sum(map(math.log, res["ratio"].values())) / len(res["ratio"]))
+    return res
+
+
+def first_release_table(res: dict) -> str:
+    lines = [f"| case | first release {res['base']} [M periods/s] | this tree [M periods/s] | ratio |",
+             "|---|---|---|---|"]
+    for c, r in res["ratio"].items():
+        lines.append(f"| {c} | {res['base_rate'][c] / 1e6:.2f} | {res['new_rate'][c] / 1e6:.2f} | {r:.2f}x |")
+    lines.append(f"\ngeometric mean {res['geomean']:.2f}x; {res['rounds']} alternating rounds, best of each; "
+                 f"load average (1, 5, 15 min) {res['load_before']} before, {res['load_after']} after")
+    return "\n".join(lines)
+
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -343,6 +425,10 @@ def run(as_json: bool = False, quick: bool = False) -> dict:
     report["batch_vs_single"] = batch_vs_single(8 if quick else 32, 0.2 if quick else 2.0,
                                                 repeats=2 if quick else 5, report_vectorisation=not quick)
     report["period_anatomy"] = period_anatomy(20_000 if quick else 200_000)
+    try:  # the first release's kernel, measured now, interleaved: the ratio is the figure
+        report["first_release"] = versus_first_release(rounds=2 if quick else 5)
+    except (OSError, subprocess.CalledProcessError) as e:  # no git, or no history (an sdist)
+        report["first_release"] = {"error": f"{type(e).__name__}: {e}"}
     report["vectorisation_ceiling"] = None if quick else vectorisation_ceiling()
     report["study_scaling"] = None if quick else study_scaling()
     report["study_scaling_own_sessions"] = None if quick else study_scaling(sessions="own")
@@ -377,6 +463,16 @@ def _print(r: dict) -> None:
         i = b["instructions"]
         print(f"  its machine code: {i['packed']} packed (SIMD) and {i['scalar']} scalar double "
               "arithmetic instructions")
+    fr = r.get("first_release") or {}
+    if "ratio" in fr:
+        print(f"against the first release ({fr['base']}), core.simulate of {fr['periods']:,} periods, "
+              f"{fr['rounds']} alternating rounds in separate processes, load average {fr['load_before']} "
+              f"-> {fr['load_after']}:")
+        for c, x in fr["ratio"].items():
+            print(f"  {c:<13} {fr['new_rate'][c] / 1e6:5.2f} vs {fr['base_rate'][c] / 1e6:5.2f} M steps/s: "
+                  f"{x:.2f}x")
+    elif fr:
+        print(f"against the first release: not measured ({fr['error']})")
     a = r["period_anatomy"]
     print(f"  one control period (wall, PD): {a['ns_per_period_10_substeps']:.0f} ns with 10 sub-steps, "
           f"{a['ns_per_period_1_substep']:.0f} ns with 1: the physics sub-steps are "
@@ -414,6 +510,7 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
     for sc in dict.fromkeys(k.split("/")[0] for k in rate):  # scenarios in the report's order
         rows.append(f"| {sc} | {rate[sc + '/P'] / 1e6:.2f} | {rate[sc + '/PD'] / 1e6:.2f} |")
     b, a = r["batch_vs_single"], r["period_anatomy"]
+    fr = r.get("first_release") or {}
     load = r.get("load_at_start")
     started = f"Load average (1, 5, 15 min) when this bench started: {', '.join(f'{x:g}' for x in load)}. "
     out = ["\n".join(rows), "",
@@ -431,6 +528,11 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
         i = b["instructions"]
         out[-1] += (f" The compiler made {i['packed']} packed (SIMD) and {i['scalar']} scalar "
                     "double-precision arithmetic instructions of it: nothing is vectorised across lanes.")
+    if "ratio" in fr:
+        out.append("Against the first release (" + fr["base"] + "), measured in the same run through "
+                   f"`core.simulate` ({fr['periods']:,} periods, {fr['rounds']} alternating rounds in "
+                   f"separate processes, load average {fr['load_before'][0]:g} -> {fr['load_after'][0]:g}): "
+                   + ", ".join(f"{c} {x:.2f}x" for c, x in fr["ratio"].items()) + ".")
     out.append(f"A control period costs {a['ns_per_period_10_substeps']:.0f} ns with 10 sub-steps and "
                f"{a['ns_per_period_1_substep']:.0f} ns with 1: the physics sub-steps are "
                f"{100 * a['physics_share']:.0f} % of it ({a['ns_per_substep']:.1f} ns each).")
