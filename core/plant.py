@@ -66,23 +66,10 @@ def end_stop_force(x, v, xmin, xmax, k, d):
 
 @njit(cache=True, inline="always")
 def acceleration(x, v, u_true, f_e, pp):
-    """x'' of eq. (1) with the load force of eq. (6); u_true = k_t i, f_e against +x.
-
-    f_l = b v + Fc tanh(v / eps) - m g_x + f_e + load + f_stop, summed in that order. A
-    term that is zero (no gravity, no load, inside the travel, no contact) is not added:
-    the sum is the same (up to the sign of an exact zero: -0 + 0 = +0, which never
-    reaches a position or a recorded channel) and the sub-step's dependent chain, which
-    runs through every addition, is up to three additions (12 cycles) shorter."""
+    """x'' of eq. (1) with the load force of eq. (6); u_true = k_t i, f_e against +x."""
     m = pp.mass_kg
-    f_l = friction(v, pp.viscous_Nspm, pp.coulomb_N)
-    if pp.gravity_mps2 != 0.0:
-        f_l -= m * pp.gravity_mps2
-    if f_e != 0.0:
-        f_l += f_e
-    if pp.load_N != 0.0:
-        f_l += pp.load_N
-    if x > pp.x_max_m or x < pp.x_min_m:
-        f_l += end_stop_force(x, v, pp.x_min_m, pp.x_max_m, pp.stop_stiffness_Npm, pp.stop_damping_Nspm)
+    f_l = (friction(v, pp.viscous_Nspm, pp.coulomb_N) - m * pp.gravity_mps2 + f_e + pp.load_N
+           + end_stop_force(x, v, pp.x_min_m, pp.x_max_m, pp.stop_stiffness_Npm, pp.stop_damping_Nspm))
     return (u_true - f_l) / m
 
 
