@@ -7,7 +7,10 @@ and from the on-disk cache; the batched kernel (core.batch) against the single-r
 kernel on the same sweep, one thread, repeats interleaved, with the count of packed
 (SIMD) and scalar instructions the compiler made of it; and studies (core.study) in
 process on 1 and 2 threads and on a Dask LocalCluster of 1 and 2 worker processes,
-with the load average of the machine (other users' work) before and after.
+with the load average of the machine (other users' work) before and after; and the ratio
+to the first release's kernel (73cd22d) measured in the same run, through
+``core.simulate`` in alternating child processes (:func:`versus_first_release`, the
+speed guard of tools/speed_guard.py), with its load average.
 """
 
 from __future__ import annotations
