@@ -61,8 +61,9 @@ def _estimate(ps, pp, p, a_v, inv_T):
 @njit(cache=True, inline="always")
 def bilateral(s, p, T, inv_T):
     """Step 4 of the period: the link between the sides. Returns the motor force commands
-    (u_m, u_s), saturated and passed through the passivity controller when it is on
-    (:func:`port_passivity`), and leaves the passivity observers in s.link.po_m, po_s.
+    (u_m, u_s) before saturation and the other side's input energy as each side holds it
+    (e_in_s at the master, e_in_m at the slave, in its own frame) [J]: what
+    :func:`port_passivity` takes next (one call site, so it is compiled once).
 
     Each side computes in its own frame from its own signals and what it holds of the
     other's (``rx_*``, scaled by the derived x_/f_/e_ factors, 1 without scaling)."""
@@ -79,8 +80,8 @@ def bilateral(s, p, T, inv_T):
             a_m, a_s = desired_accelerations(m.x_enc - sl.x_enc, m.v_est - sl.v_est, m.f + sl.f,
                                              m.yank + sl.yank, c.y1, c.w1, c.y2, d.w2,
                                              d.sigma1, d.sigma2, d.sigma3)
-            return port_passivity(s, p, T, p.master.mass_n_kg * a_m + m.f_dis,
-                             p.slave.mass_n_kg * a_s + sl.f_dis, lk.e_in_s, lk.e_in_m)
+            return (p.master.mass_n_kg * a_m + m.f_dis, p.slave.mass_n_kg * a_s + sl.f_dis,
+                    lk.e_in_s, lk.e_in_m)
         x_s, v_s, f_s, y_s = sl.x_enc, sl.v_est, sl.f, sl.yank
         x_m, v_m, f_m, y_m = m.x_enc, m.v_est, m.f, m.yank
         w_s, w_m = lk.wave_s, lk.wave_m
@@ -136,8 +137,8 @@ def bilateral(s, p, T, inv_T):
     u_m = c_m + m.f_dis if dob_m else c_m
     u_s = c_s + sl.f_dis if dob_s else c_s
     if d.direct:
-        return port_passivity(s, p, T, u_m, u_s, lk.e_in_s, lk.e_in_m)
-    return port_passivity(s, p, T, u_m, u_s, d.e_s2m * lk.s2m.rx_e, d.e_m2s * lk.m2s.rx_e)
+        return u_m, u_s, lk.e_in_s, lk.e_in_m
+    return u_m, u_s, d.e_s2m * lk.s2m.rx_e, d.e_m2s * lk.m2s.rx_e
 
 
 @njit(cache=True, inline="always")
@@ -167,39 +168,14 @@ def port_passivity(s, p, T, u_m, u_s, e_in_s_rx, e_in_m_rx):
 
 
 @njit(cache=True, inline="always")
-def control_period(s, p, o):
-    """Advance state record s one control period under parameters p; write the sample
-    (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
-    guard's fault code (0: none)."""
-    T = p.T_s
-    inv_T = 1.0 / T
-    d, f = p.derived, p.filter
+def physics(s, p, u_m, u_s, u_r, x_t):
+    """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
+    true motor forces (u_m, u_s, u_r) [N] held and the hand target x_t [m]. Returns the
+    operator's and the environment's force at the first sub-step (the sample's)."""
+    d = p.derived
     op = d.operator
-    m, sl, rb = s.master, s.slave, s.robot
-    use_lp = f.yank_source == EULER_LP
-    t = s.step * T
-    # 1-3: sensors, observers, yank
-    _estimate(m, p.master, p, d.a_v_master, inv_T)
-    _estimate(sl, p.slave, p, d.a_v_slave, inv_T)
-    yank_step(m, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
-    yank_step(sl, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
-    # 4: the link: channel, architecture (eqs. 18-19, 31-33 by default), passivity
-    c_m, c_s = bilateral(s, p, T, inv_T)
-    u_m = actuate(m, p.master, c_m)
-    u_s = actuate(sl, p.slave, c_s)
-    # the operator: a scripted or commanded hand target through the hand's lag
     po = p.operator
-    if op == HAMMER:
-        s.target_cmd = hammer_target(t, s.hammer_t0, po.hammer_period_s, po.hammer_back_m,
-                                     po.hammer_strike_m, po.hammer_duration_s, po.hammer_push_m)
-    s.target += d.a_target * (s.target_cmd - s.target)
-    x_t = s.target
-    u_r = 0.0
-    if op == ROBOT:
-        _estimate(rb, p.robot, p, d.a_v_robot, inv_T)
-        u_r = motor_force(rb, p.robot, robot_acceleration(rb.f, rb.x_enc, rb.v_est, x_t,
-                                                          p.robot.mass_n_kg, po))
-    # 5: physics sub-steps, motor forces held
+    m, sl, rb = s.master, s.slave, s.robot
     dt = d.dt
     env = d.environment
     xm, vm, xs, vs, xr, vr = m.x, m.v, sl.x, sl.v, rb.x, rb.v
@@ -221,6 +197,45 @@ def control_period(s, p, o):
         xs += dt * vs
     m.x, m.v, sl.x, sl.v, rb.x, rb.v = xm, vm, xs, vs, xr, vr
     s.nail_depth = depth
+    return f_op0, f_env0
+
+
+@njit(cache=True, inline="always")
+def control_period(s, p, o):
+    """Advance state record s one control period under parameters p; write the sample
+    (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
+    guard's fault code (0: none)."""
+    T = p.T_s
+    inv_T = 1.0 / T
+    d, f = p.derived, p.filter
+    op = d.operator
+    m, sl, rb = s.master, s.slave, s.robot
+    use_lp = f.yank_source == EULER_LP
+    t = s.step * T
+    # 1-3: sensors, observers, yank
+    _estimate(m, p.master, p, d.a_v_master, inv_T)
+    _estimate(sl, p.slave, p, d.a_v_slave, inv_T)
+    yank_step(m, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
+    yank_step(sl, T, inv_T, f.alpha, f.beta, f.gamma, d.a_lp, use_lp)
+    # 4: the link: channel, architecture (eqs. 18-19, 31-33 by default), passivity
+    c_m, c_s, e_in_s_rx, e_in_m_rx = bilateral(s, p, T, inv_T)
+    c_m, c_s = port_passivity(s, p, T, c_m, c_s, e_in_s_rx, e_in_m_rx)
+    u_m = actuate(m, p.master, c_m)
+    u_s = actuate(sl, p.slave, c_s)
+    # the operator: a scripted or commanded hand target through the hand's lag
+    po = p.operator
+    if op == HAMMER:
+        s.target_cmd = hammer_target(t, s.hammer_t0, po.hammer_period_s, po.hammer_back_m,
+                                     po.hammer_strike_m, po.hammer_duration_s, po.hammer_push_m)
+    s.target += d.a_target * (s.target_cmd - s.target)
+    x_t = s.target
+    u_r = 0.0
+    if op == ROBOT:
+        _estimate(rb, p.robot, p, d.a_v_robot, inv_T)
+        u_r = motor_force(rb, p.robot, robot_acceleration(rb.f, rb.x_enc, rb.v_est, x_t,
+                                                          p.robot.mass_n_kg, po))
+    # 5: physics sub-steps, motor forces held
+    f_op0, f_env0 = physics(s, p, u_m, u_s, u_r, x_t)
     s.step += 1
     # the sample
     o.t = t
@@ -229,7 +244,7 @@ def control_period(s, p, o):
     o.f_m, o.f_s = m.f, sl.f
     o.yank_m, o.yank_s = m.yank, sl.yank
     o.f_op, o.f_env = f_op0, f_env0
-    o.nail_depth = depth
+    o.nail_depth = s.nail_depth
     o.target = x_t
     o.u_m, o.u_s = m.u, sl.u
     lk = s.link
