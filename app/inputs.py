@@ -189,7 +189,7 @@ class NumberField:
             return
         self.applied = value
         text = format_number(value)
-        if self.text.value != text:
+        if force or self.text.value != text:  # forced: the box may show what the server never heard
             self.text.value = text
         if self.slider is not None:
             pos, label = self._slider_pos(value), self._slider_label(value)

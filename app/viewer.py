@@ -43,6 +43,7 @@ log = logging.getLogger("yanksim.viewer")
 FRAME_CHANNELS = ("t", "f_env")  # what a frame reads of the new samples
 I_T, I_FENV = 0, 1
 FAVICON = Path(__file__).resolve().parent.parent / "static" / "favicon.ico"
+CLIENT_PATCH = FAVICON.parent / "viser_patch.js"  # inlined into viser's client page
 CLOSE_TIMEOUT_S = 0.5  # a websocket close handshake never waits longer than this
 EXPORT_WAIT_S = 0.6 * HEAD_TIMEOUT_S  # an export answers (or redirects to wait again) within this
 
@@ -70,7 +71,9 @@ def guarded_websocket_server(policy: HostPolicy, routes: dict | None = None):
             return Response(200, "OK", Headers({"Content-Type": "image/x-icon",
                                                 "Content-Length": str(len(icon))}), icon)
         if path in routes:
-            return routes[path](connection, request)
+            answer = routes[path](connection, request)
+            if answer is not None:  # None: not this route's request (a websocket upgrade)
+                return answer
         return inner(connection, request) if inner is not None else None
 
     def serve(*args, **kw):
@@ -83,6 +86,34 @@ def guarded_websocket_server(policy: HostPolicy, routes: dict | None = None):
         yield conn_cls
     finally:
         ws_server.serve = original
+
+
+def patched_client_page() -> bytes:
+    """viser's client page (its one self-contained index.html) with static/viser_patch.js
+    inlined at the end of <head>: Enter in a text box submits only once the box's final
+    text has been sent, and log sliders do not show log10 in their number box."""
+    import viser
+
+    page = (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text("utf-8")
+    script = "<script>\n" + CLIENT_PATCH.read_text("utf-8") + "\n</script>\n"
+    head = page.find("</head>")
+    if head < 0:  # another viser build: the patch goes first
+        return (script + page).encode()
+    return (page[:head] + script + page[head:]).encode()
+
+
+def client_page_route():
+    """The route answering GET / on the viewer's port with :func:`patched_client_page`
+    (websocket upgrades on / fall through to viser)."""
+    body = patched_client_page()
+    headers = Headers({"Content-Type": "text/html; charset=utf-8", "Content-Length": str(len(body)),
+                       "Cache-Control": "no-cache"})
+
+    def route(connection, request):
+        if request.headers.get("Upgrade", "").lower() == "websocket":
+            return None
+        return Response(200, "OK", headers.copy(), body)
+    return route
 
 
 def warm_viser() -> int:
@@ -132,6 +163,7 @@ class Viewer:
         self.panel = Panel(self.server, runner)
         self.panel.queued_bytes = self.queued_bytes
         self._routes[EXPORT_PATH] = self._export_csv
+        self._routes["/"] = self._routes["/index.html"] = client_page_route()
         self._export_job: tuple | None = None  # (ticket, future of (name, bytes))
         self._exports: list = []  # connections an export was answered on
         self.fps = fps
