@@ -26,6 +26,7 @@ import numpy as np
 import viser
 
 import core
+from core.simulation import CSV_READ_HINT, csv_units
 
 from .callbacks import user_action
 from .charts import LiveCharts
@@ -36,7 +37,7 @@ from .panel_channel import add_channel_folder
 from .panel_replay import add_replay_folder
 from .panel_transparency import add_transparency_tab
 from .report import wall_hint
-from .runner import SPEED_RANGE, Runner
+from .runner import COPY_PIECE, SPEED_RANGE, Runner
 from .scene import fit_camera
 
 log = logging.getLogger("yanksim.panel")
@@ -136,19 +137,22 @@ def _scenario_hint() -> str:
 
 
 def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
-    """The export: a header with the run, the parameters and the units (core.CHANNEL_DOC),
-    then one row a sample; the twin's channels (``twin_*``, its mode named) beside the
-    main run's when compare is on, empty before the twin started. Nine significant
+    """The export: comment lines (how to read it, the run, the parameters and the units,
+    core.CHANNEL_DOC), a header line, then one row a sample; the twin's channels
+    (``twin_*``, its mode named) beside the main run's at the same steps (``twin``: as
+    :func:`export_samples` copies it, its newest samples at the main run's newest) when
+    compare is on, empty before the twin started. Nine significant
     digits; |x| < CSV_TINY written as 0 (no 3.5e-46 from a decaying filter)."""
     mode = v.force_control
     names = list(core.CHANNELS)
     other = "P" if mode == "PD" else "PD"
-    lines = [f"# yanksim export: scenario {v.scenario.name}, force control {mode}"
-             + (f", twin in {other} (columns twin_*)" if twin is not None else "")
+    lines = [f"# yanksim export, {CSV_READ_HINT}",
+             f"# scenario {v.scenario.name}, force control {mode}"
+             + (f", twin in {other} (columns twin_*, the same steps: twin_t = t)" if twin is not None else "")
              + f", operator {v.operator}, t_end = {v.t:.4f} s, exported "
              + datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")]
     lines.append("# parameters: " + "; ".join(f"{k}={val}" for k, val in v.params.flat().items()))
-    lines.append("# units: " + "; ".join(f"{c}: {core.CHANNEL_DOC[c]}" for c in names))
+    lines.append("# " + csv_units())
     cols = names + ([f"twin_{c}" for c in names] if twin is not None else [])
     lines.append(",".join(cols))
     block = main
@@ -165,6 +169,53 @@ def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
     if twin is not None:
         body = body.replace("nan", "")  # the state is finite (the guard): nan only pads the twin
     return "\n".join(lines) + "\n" + body
+
+
+def export_samples(runner: Runner, seconds: float, twin: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(main, twin) copies of the newest ``seconds`` of every channel, the twin's (None
+    without ``twin`` or a twin) at the same control steps as the main run's (its newest
+    at the main's newest, shorter if it started later). Copied a piece at a time through
+    the command path, both runs' piece in the same command, at step indices fixed by the
+    first: the runner never stops for one big copy and never moves one run against the
+    other. A restart midway ends the copy there (the newest part is returned)."""
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
+        raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
+
+    def first(pair):
+        epoch, end, held, T = pair.mark(False)
+        n = min(held, int(round(seconds / T)))
+        tw = None
+        if twin and pair.twin is not None:
+            _, t_end, t_held, _ = pair.mark(True)
+            tw = (t_end, min(n, t_held))
+        return epoch, end, n, tw
+
+    epoch, end, n, tw = runner.command(first, changes=False)
+    width = len(core.CHANNELS)
+    main = np.empty((width, n))
+    other = np.full((width, n), np.nan) if tw is not None else None
+    lo_twin = end - tw[1] if tw is not None else end  # main step index of the twin's oldest sample
+
+    def take(pair, s: int, m: int):
+        a = pair.piece(False, epoch, s, m)
+        b = None
+        if a is not None and tw is not None and s + m > lo_twin:
+            lo = max(s, lo_twin)
+            b = (lo - s, pair.piece(True, epoch, lo - end + tw[0], s + m - lo))
+        return a, b
+
+    k = n  # main[:, k:] is filled
+    while k > 0:
+        m = min(COPY_PIECE, k)
+        start = end - (n - k) - m
+        a, b = runner.command(lambda pair, s=start, m=m: take(pair, s, m), changes=False)
+        if a is None or (b is not None and b[1] is None):
+            break
+        main[:, k - m:k] = a
+        if b is not None:
+            other[:, k - m + b[0]:k] = b[1]
+        k -= m
+    return main[:, k:], (other[:, k:] if other is not None else None)
 
 
 def csv_name(v) -> str:
@@ -370,8 +421,7 @@ class Panel:
         """(file name, CSV bytes) of the last ``seconds``, with the twin's when it runs
         (copies through the command path: call off viser's event loop)."""
         v = self.runner.view
-        main = self.runner.samples(seconds)
-        twin = self.runner.samples(seconds, twin=True) if v.compare else None
+        main, twin = export_samples(self.runner, seconds, v.compare)
         return csv_name(v), csv_text(main, twin, v).encode()
 
     # -- pull state into the controls ----------------------------------------------------

@@ -17,8 +17,15 @@ from .kernel import advance_scripted
 from .operators import OPERATORS
 from .params import FORCE_CONTROL_MODES, SimParams
 from .plant import encoder
-from .records import CHANNELS, N_CHANNELS, new_samples, new_state, pack
+from .records import CHANNEL_DOC, CHANNELS, N_CHANNELS, new_samples, new_state, pack
 from .scenarios import Scenario, get_scenario
+
+CSV_READ_HINT = 'read it with pandas.read_csv(path, comment="#"): the lines starting with # describe the run'
+
+
+def csv_units() -> str:
+    """The CSV files' units line (without its ``# ``): every channel and its unit."""
+    return "units: " + "; ".join(f"{c}: {CHANNEL_DOC[c]}" for c in CHANNELS)
 
 
 def samples_csv(data: np.ndarray, comment: str = "") -> str:
@@ -70,8 +77,10 @@ class Result:
         return len(self.t)
 
     def to_csv(self, path) -> None:
-        """Write every channel as CSV (a comment line with the scenario and mode first)."""
-        text = samples_csv(self.array(), f"scenario={self.scenario} force_control={self.force_control}")
+        """Write every channel as CSV: comment lines first (how to read it, the scenario and
+        mode, every channel's unit), then a header line and one row a sample."""
+        text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\n# scenario={self.scenario} "
+                                         f"force_control={self.force_control}\n# {csv_units()}")
         with open(path, "w") as f:
             f.write(text)
 

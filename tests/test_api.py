@@ -34,7 +34,12 @@ def test_overrides_reach_the_kernel():
 def test_csv_and_npz(tmp_path):
     r = core.simulate("nail", "P", duration=0.05)
     r.to_csv(tmp_path / "r.csv")
-    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", skiprows=2)
+    data = np.loadtxt(tmp_path / "r.csv", delimiter=",", comments="#", skiprows=4)
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    assert 'pandas.read_csv(path, comment="#")' in lines[0] and lines[2].startswith("# units: t: time [s]")
+    import pandas
+    df = pandas.read_csv(tmp_path / "r.csv", comment="#")  # as the file's first line says
+    assert list(df.columns) == list(CHANNELS) and len(df) == 500
     assert data.shape == (500, len(CHANNELS))
     assert np.allclose(data[:, CHANNELS.index("x_m")], r.x_m, atol=1e-9)
     r.to_npz(tmp_path / "r.npz")

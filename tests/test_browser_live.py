@@ -323,12 +323,19 @@ def test_one_click_exports_a_csv_with_units_parameters_and_the_twin(server, page
     path = tmp_path / d.suggested_filename
     d.save_as(path)
     lines = path.read_text().splitlines()
-    assert lines[0].startswith("# yanksim export: scenario wall, force control PD, twin in P")
-    assert "# units: t: time [s]" in lines[2] and "controller.y1=3000" in lines[1]
-    header = lines[3].split(",")
+    assert 'pandas.read_csv(path, comment="#")' in lines[0]
+    assert lines[1].startswith("# scenario wall, force control PD, twin in P")
+    assert "# units: t: time [s]" in lines[3] and "controller.y1=3000" in lines[2]
+    header = lines[4].split(",")
     assert header[:len(core.CHANNELS)] == list(core.CHANNELS) and "twin_f_s" in header
-    body = np.array([[float(x) if x else np.nan for x in r.split(",")] for r in lines[4:]])
+    body = np.array([[float(x) if x else np.nan for x in r.split(",")] for r in lines[5:]])
     assert body.shape[0] == pytest.approx(1.0 / 1e-4, abs=2)
+    import pandas
+    df = pandas.read_csv(path, comment="#")  # as the first line says
+    assert list(df.columns) == header and len(df) == body.shape[0]
+    twin = df["twin_t"].notna()
+    assert twin.sum() > 0.5 * len(df)
+    assert (df["twin_t"][twin] == df["t"][twin]).all(), (df["twin_t"] - df["t"])[twin].describe()  # every row
     tiny = np.abs(body[np.isfinite(body)])
     assert not np.any((tiny > 0) & (tiny < 1e-15))
     # a bad request names the rule; it does not export

@@ -4,8 +4,10 @@ closed-form signals, the CSV export, the experiments' verdicts read from results
 
 from __future__ import annotations
 
+import io
 import json
 import math
+import time
 import types
 
 import numpy as np
@@ -122,13 +124,16 @@ def test_the_csv_export_has_the_run_parameters_units_and_twin_and_no_tiny_number
     twin = np.full((n, 3), 2.0)
     text = panel.csv_text(main, twin, _view(True))
     lines = text.splitlines()
-    assert lines[0].startswith("# yanksim export: scenario wall, force control PD, twin in P")
-    assert "controller.y1=" in lines[1] and "environment.wall_stiffness_Npm=100000.0" in lines[1]
+    assert lines[0] == '# yanksim export, read it with pandas.read_csv(path, comment="#"): ' \
+                       'the lines starting with # describe the run'
+    assert lines[1].startswith("# scenario wall, force control PD, twin in P")
+    assert "controller.y1=" in lines[2] and "environment.wall_stiffness_Npm=100000.0" in lines[2]
     for c in core.CHANNELS:
-        assert f"{c}: {core.CHANNEL_DOC[c]}" in lines[2]
-    header = lines[3].split(",")
+        assert f"{c}: {core.CHANNEL_DOC[c]}" in lines[3]
+    header = lines[4].split(",")
     assert header == list(core.CHANNELS) + [f"twin_{c}" for c in core.CHANNELS]
-    rows = [r.split(",") for r in lines[4:]]
+    assert list(_export_rows(text).columns) == header
+    rows = [r.split(",") for r in lines[5:]]
     assert len(rows) == 5 and rows[2][3] == "0" and rows[1][4] in ("0", "-0")
     assert rows[0][n] == "" and rows[2][n] == "2" and rows[4][0] == "0.25"
     assert "e-46" not in text and "e-320" not in text
@@ -238,3 +243,43 @@ def test_the_status_says_when_a_motor_sits_at_its_force_limit():
         sim.step(20_000)
         notes.append(panel.saturation_note(sim.state, sim.params))
     assert notes[0] == "  \n**motor at its force limit:** master 10 N, slave 10 N" and notes[1] == ""
+
+
+def _export_rows(text: str):
+    import pandas
+
+    return pandas.read_csv(io.StringIO(text), comment="#")
+
+
+def test_the_export_reads_main_and_twin_at_the_same_steps_while_the_runner_runs():
+    """Issue 23 item 2: a 10 s export (three pieces of COPY_PIECE) copied while the
+    runner runs in real time: twin_t == t in every row the twin has, and pandas reads the
+    file with comment="#" as its first line says. (Copying the main run and the twin in
+    two separate copies shifted the twin by the runner's progress between them.)"""
+    from app.runner import Runner
+
+    r = Runner(scenario="wall")
+    r.start()
+    try:
+        r.set_compare(True)
+        r.set_run(speed=1.0)
+        time.sleep(0.3)
+        r.single_step(1)  # paused, then stepped: fill the rings fast instead of waiting 10 s
+        r.set_run(paused=False)
+        deadline = time.monotonic() + 30
+        while r.view.t < 10.5 and time.monotonic() < deadline:
+            r.single_step(r._pair.chunk_cap)
+        r.set_run(paused=False)
+        main, twin = panel.export_samples(r, 10.0, True)
+        text = panel.csv_text(main, twin, r.view)
+    finally:
+        r.stop()
+    first = text.splitlines()[0]
+    assert first.startswith("# yanksim export, read it with pandas.read_csv(path, comment=\"#\")"), first
+    df = _export_rows(text)
+    assert len(df) == main.shape[1] >= 100_000 - 2
+    have = df["twin_t"].notna().to_numpy()
+    assert have.sum() > 0.9 * len(df)
+    t, tt = df["t"].to_numpy(), df["twin_t"].to_numpy()
+    bad = np.nonzero(have & (t != tt))[0]
+    assert not len(bad), (len(bad), t[bad[:3]], tt[bad[:3]])
