@@ -226,8 +226,7 @@ class OperatorParams(_Rules):
     it at ~20 Hz). The default is a firm arm that can hammer: an arm's endpoint
     stiffness is a few hundred to a few thousand N/m and a person briefly pushes 100 N
     without effort; 10 N s/m lets the hammer rebound. (A 200 N/m hand limited to 20 N
-    cannot drive experiment 2's nail: it stalls near 2.5 mm, where the wood resists
-    R0 + R1 depth = 25 N.) The analyses of a soft hand pressing a spring name their own
+    cannot drive experiment 2's nail: its strikes stay below the wood's R0 = 60 N.) The analyses of a soft hand pressing a spring name their own
     hand (core.operators.SOFT_HAND).
     hammer_*: experiment 2's scripted hammering hand: K = hammer_stiffness_Npm,
     D = hammer_damping_Nspm, limited to hammer_force_limit_N; its target swings between
@@ -283,6 +282,9 @@ class EnvironmentParams(_Rules):
     through a contact spring-damper; the nail advances into the wood only while the
     contact force exceeds R0 + R1 * depth, never springs back, and once driven home
     (nail_length_m) the head meets the wood as a hard wall of wood_stiffness_Npm.
+    The wood (R0 = 60 N, R1 = 5000 N/m: 100 N at the full 8 mm) takes several strikes at
+    the speeds a mouse or gamepad swing reaches (a 70 mm swing in ~0.2 s: 6 strikes; with
+    the softer 20 N + 2000 N/m one fast swing drove it home at once).
     """
 
     wall_m: float = 0.03
@@ -293,8 +295,8 @@ class EnvironmentParams(_Rules):
     nail_m: float = 0.05
     nail_stiffness_Npm: float = 2e5
     nail_damping_Nspm: float = 20.0
-    nail_r0_N: float = 20.0
-    nail_r1_Npm: float = 2000.0
+    nail_r0_N: float = 60.0
+    nail_r1_Npm: float = 5000.0
     nail_length_m: float = 0.008
     wood_stiffness_Npm: float = 5e5
 

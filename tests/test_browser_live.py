@@ -215,11 +215,13 @@ def test_an_experiment_sets_everything_in_one_click_and_shows_its_verdict(server
 
 
 
-def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_at_most_ten_swings(server, page):
+def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most_ten_swings(server, page):
     """The 'Hammer the nail yourself' experiment set up by its button, then the handle
     swung by the real mouse: four pointer positions a swing along a raised cosine to 70 mm
     and back, as fast as the page takes them. Held there, the default hand would press
-    the nail with only R0 = 20 N, so every millimetre comes from a strike."""
+    the nail with 20 N, below the wood's R0 (60 N), so every millimetre comes from a
+    strike, and the wood takes more than one (issue 23 item 6: one fast swing used to
+    drive it home at once). The swing is 70 mm whatever R0 (it was derived from R0 = 20 N)."""
     pg, frame = page
     c = server.client
     preset = next(p for p in experiments.PRESETS if p.title.startswith("Hammer the nail yourself"))
@@ -232,7 +234,7 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_at_most_ten_swings(
     assert wait_for(lambda: state(server)["scenario"] == "nail" and state(server)["operator"] == "hand"
                     and params(server)["operator.hand_force_limit_N"] == hand.hand_force_limit_N)
     e = core.SimParams().environment
-    strike_mm = 1e3 * e.nail_m + 1e3 * e.nail_r0_N / hand.hand_stiffness_Npm  # 70 mm
+    strike_mm = 70.0
     time.sleep(1.0)  # the reset settles
     fb = pg.locator("iframe").bounding_box()
     hx, hy = frame.evaluate(PROJECT_JS, ["/master/handle", 0.0])
@@ -254,7 +256,7 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_at_most_ten_swings(
     log = c.get("/api/input-log", params={"seconds": 30}).json()
     targets = [i["value"] for i in log["inputs"] if i["kind"] == "target"]
     assert max(targets) > 0.9 * strike_mm / 1e3  # the mouse swung the hand that far
-    assert depth >= e.nail_length_m - 1e-9 and swings <= 10, (swings, depth)
+    assert depth >= e.nail_length_m - 1e-9 and 2 <= swings <= 10, (swings, depth)
 
 # -- scene ----------------------------------------------------------------------------
 NODE = "([n]) => { const o = window.__viserMutable.nodeRefFromName[n]; return o ? o.visible : null; }"

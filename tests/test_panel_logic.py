@@ -210,27 +210,35 @@ def test_the_spring_is_drawn_compressing():
     assert len(a) == len(b)  # the same turns in less length
 
 
-def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swings():
+def test_the_hammering_hand_drives_the_nail_home_in_several_but_at_most_ten_mouse_like_swings():
     """The 'Hammer the nail yourself' hand, swung as a mouse sends it: the target
-    updated at 20 Hz along a raised cosine 0 -> 80 mm -> 0 every 0.8 s (the live app
-    smooths it by hand_target_tau_s). The default hand drives it home; the soft hand of
-    0.1 (200 N/m limited to 20 N) stalls (< 5 mm after 10)."""
-    def strikes_home(changes: dict, most: int = 14) -> tuple[int, float]:
+    updated at 20 Hz along a raised cosine 0 -> peak -> 0 (the live app smooths it by
+    hand_target_tau_s). The wood (issue 23 item 6: R0 = 60 N, R1 = 5000 N/m) takes
+    several strikes even from a fast swing, and a typical one drives it home within ten;
+    the soft hand of 0.1 (200 N/m limited to 20 N) stalls (< 5 mm after 10). (With the
+    old wood, 20 N + 2000 N/m, one fast swing drove the nail home in one strike; the old
+    0.8 s swing of this test no longer reaches R0 and is left out.)"""
+    def strikes_home(changes: dict, most: int = 14, peak_m: float = 0.08, updates: int = 8):
         p = core.SimParams().replace(**changes)
         sim = core.Simulation(p, "nail")
         sim.set_operator("hand")
         n = int(round(0.05 / p.T_s))
+        gains = []
         for k in range(1, most + 1):
-            for j in range(16):
-                sim.set_operator_target(0.04 * (1 - math.cos(2 * math.pi * j / 16)))
+            d0 = sim.nail_depth
+            for j in range(updates):
+                sim.set_operator_target(0.5 * peak_m * (1 - math.cos(2 * math.pi * j / updates)))
                 sim.step(n)
+            gains.append(sim.nail_depth - d0)
             if sim.nail_depth >= p.environment.nail_length_m - 1e-9:
-                return k, sim.nail_depth
-        return most + 1, sim.nail_depth
+                return k, sim.nail_depth, gains
+        return most + 1, sim.nail_depth, gains
 
-    k, depth = strikes_home({})
-    assert k <= 10, (k, depth)
-    k0, depth0 = strikes_home(core.operators.SOFT_HAND, most=10)
+    k, depth, _ = strikes_home({})  # 80 mm in 0.4 s
+    assert 3 <= k <= 10, (k, depth)
+    k, depth, gains = strikes_home({}, peak_m=0.1, updates=6)  # 100 mm in 0.3 s: a fast one
+    assert k >= 3 and max(gains) < 0.6 * core.SimParams().environment.nail_length_m, (k, gains)
+    k0, depth0, _ = strikes_home(core.operators.SOFT_HAND, most=10)
     assert k0 > 10 and depth0 < 5e-3, (k0, depth0)
 
 
