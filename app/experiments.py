@@ -17,6 +17,7 @@ from pathlib import Path
 
 import core
 from core import experiment1
+from core.strikes import SETTLING_NAME
 
 RESULTS = Path(__file__).resolve().parent.parent / "docs" / "results" / "results.json"
 MISSING = "run `yanksim reproduce`"
@@ -52,7 +53,7 @@ def _exp1(r: dict) -> str:
     paper = {row["quantity"]: row["paper"] for row in r["main_table"]}
     pp = paper["force settling time P, median over wall shifts [s]"]
     ppd = paper["force settling time PD, median over wall shifts [s]"]
-    return (f"Ours: force settling (5 %) P {p:.3g} s, PD {pd:.3g} s; master overshoot P {op:.3g} %, "
+    return (f"Ours: {SETTLING_NAME} P {p:.3g} s, PD {pd:.3g} s; master overshoot P {op:.3g} %, "
             f"PD {opd:.3g} %. The paper: P {pp:g} s, PD {ppd:g} s. "
             + ("The claim does not reproduce here: PD settles slower with Table I's filter."
                if pd > p else "PD settles faster, as the paper claims."))
@@ -69,7 +70,7 @@ def _window(r: dict) -> str:
     paper = {row["quantity"]: row["paper"] for row in r["main_table"]}
     pp = paper["force settling time P, median over wall shifts [s]"]
     ppd = paper["force settling time PD, median over wall shifts [s]"]
-    return (f"Ours: force settling (5 %) P {p:.3g} s, PD {pd:.3g} s (t_P / t_PD = {p / pd:.2f}; the paper "
+    return (f"Ours: {SETTLING_NAME} P {p:.3g} s, PD {pd:.3g} s (t_P / t_PD = {p / pd:.2f}; the paper "
             f"{pp / ppd:.1f}); the robot's held-master limit here is K_f = {sl['gain_limit']:.3g}. "
             + ("PD settles faster, as the paper claims" if pd < p else "P settles faster, unlike the paper")
             + f"; master overshoot P {op:.3g} %, PD {opd:.3g} %: "
@@ -140,8 +141,10 @@ PRESETS: tuple[Preset, ...] = (
            {"wall_stiffness_Npm": 1000.0, "beta": 0.0005 * 3, "gamma": 2e-6 * 9}),
     Preset("PD unstable: a fast filter (x10) on steel", "wall", "constant", "P", True, 0.25,
            "The same force source on a 3.16e4 N/m wall with the filter 10x Table I's bandwidth: the "
-           "P run settles while the PD twin rings up until the divergence guard resets the run. "
-           "A faster yank is not always better.",
+           "P run settles while the PD twin's loop is unstable: its ringing grows until the slave's motor "
+           f"sits at its {core.SimParams().slave.force_limit_N:g} N limit, then goes on as a sustained "
+           "oscillation of steady size (the motor's limit caps it, so the divergence guard never trips "
+           "and nothing is reset). A faster yank is not always better.",
            lambda r: _region_text(r, 10.0, 31622.776601683792),
            {"wall_stiffness_Npm": 31622.776601683792, "beta": 0.0005 * 10, "gamma": 2e-6 * 100}),
     Preset("Hammer the nail yourself (mouse)", "nail", "hand", "PD", True, 1.0,

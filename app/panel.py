@@ -352,7 +352,7 @@ class Panel:
         self.robot.on_click(user(lambda e: r.set_operator("robot")))
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
         self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
-        self.reset.on_click(user(lambda e: r.reset()))
+        self.reset.on_click(user(lambda e: (r.reset(), self.impact.request_clear())))
         self.pause.on_update(user(lambda e: r.set_run(paused=bool(self.pause.value))))
         self.step.on_click(user(self._single_step))
         self._speed_form.on_submit(user(lambda e: r.set_run(
@@ -379,7 +379,7 @@ class Panel:
 
     def _run_experiment(self, event) -> None:
         apply_preset(self.runner, self._preset_for())
-        self.impact.clear()
+        self.impact.request_clear()
         self.sync(force=True)
 
     @staticmethod

@@ -22,7 +22,7 @@ import viser.uplot as uplot
 import core
 from core.envelope import minmax_envelope
 from core.metrics import settling_time
-from core.strikes import score_strike, strike_onsets
+from core.strikes import SETTLING_NAME, score_strike, strike_onsets
 
 from .impact import AFTER_S, BEFORE_S, SCORE_S
 from .pair import other_mode
@@ -54,16 +54,17 @@ def compare(live: np.ndarray, replayed: core.Result) -> dict:
                         "replay": float(replayed.x_s[n - 1]) if n else float("nan")}
     for name, f_env, depth in (("live", live[3, first:first + n], live[4, first:first + n]),
                                ("replay", replayed.f_env[:n], replayed.nail_depth[:n])):
-        out[name]["strikes"] = strikes(t, f_env, depth)
+        out[name]["strikes"] = strikes(t, f_env, depth, runs[name])
     return out
 
 
-def strikes(t: np.ndarray, f_env: np.ndarray, depth: np.ndarray) -> dict:
+def strikes(t: np.ndarray, f_env: np.ndarray, depth: np.ndarray, f_s: np.ndarray | None = None) -> dict:
     """The impact view's strikes in one run: onsets, each scored until the next (at most
-    SCORE_S), and the last one's window (BEFORE_S before to AFTER_S after its onset)."""
+    SCORE_S; force settling timed on ``f_s`` when given, as the impact view does), and the
+    last one's window (BEFORE_S before to AFTER_S after its onset)."""
     onsets = strike_onsets(t, f_env) if len(t) else np.empty(0)
     ends = np.r_[onsets[1:], np.inf] if len(onsets) else onsets
-    scores = [score_strike(t, f_env, depth, t0, min(t1, t0 + SCORE_S))
+    scores = [score_strike(t, f_env, depth, t0, min(t1, t0 + SCORE_S), f_s=f_s)
               for t0, t1 in zip(onsets, ends, strict=True)]
     last = None
     if len(onsets):
@@ -143,16 +144,19 @@ class ReplayFolder:
 
         def fig(name):
             d = c[name]
-            ts = "never" if not np.isfinite(d["settling_s"]) else f"{d['settling_s']:.3f} s"
             st = d["strikes"]["scores"]
             if st:
-                med = lambda k: float(np.nanmedian([getattr(x, k) for x in st]))  # noqa: E731
+                def med(k):
+                    a = [getattr(x, k) for x in st if np.isfinite(getattr(x, k))]
+                    return float(np.median(a)) if a else float("nan")
                 depth = sum(x.depth_gain_m for x in st if np.isfinite(x.depth_gain_m))
-                strikes_txt = (f"; {len(st)} strikes: median peak {med('peak_N'):.2f} N, median settling "
-                               f"{med('settling_s'):.3f} s, nail +{1e3 * depth:.2f} mm")
+                settle = med("settling_s")
+                settle_txt = f"{1e3 * settle:.0f} ms" if np.isfinite(settle) else "none settled"
+                strikes_txt = (f"; {len(st)} strikes: median strike peak f_env {med('peak_N'):.2f} N, median "
+                               f"{SETTLING_NAME} {settle_txt}, nail +{1e3 * depth:.2f} mm")
             else:
                 strikes_txt = "; no strikes"
-            return f"peak {d['peak_N']:.2f} N, settles (5 %) in {ts}{strikes_txt}"
+            return f"largest slave force f_s {d['peak_N']:.2f} N{strikes_txt}"
         m = c["modes"]
         self.summary.content = (f"**live ({m['live']})**: {fig('live')}  \n"
                                 f"**replay ({m['replay']})**: {fig('replay')}  \n"

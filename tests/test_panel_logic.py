@@ -291,3 +291,62 @@ def test_the_export_reads_main_and_twin_at_the_same_steps_while_the_runner_runs(
     t, tt = df["t"].to_numpy(), df["twin_t"].to_numpy()
     bad = np.nonzero(have & (t != tt))[0]
     assert not len(bad), (len(bad), t[bad[:3]], tt[bad[:3]])
+
+
+def test_the_pd_unstable_preset_says_what_the_sim_does_a_sustained_oscillation():
+    """Issue 23 item 5: the preset promised a divergence-guard reset that never comes.
+    The PD run rings at a steady size (the slave's motor at its limit), without a fault;
+    P settles; the text says so."""
+    p = next(x for x in experiments.PRESETS if x.title.startswith("PD unstable"))
+    assert "sustained oscillation" in p.look_for and "guard never trips" in p.look_for
+    assert "until the divergence guard resets" not in p.look_for
+    ptp = {}
+    for mode in ("P", "PD"):
+        r = core.simulate("wall", mode, duration=4.0, params=experiments.preset_params(p),
+                          operator="constant")
+        assert r.fault == "", (mode, r.fault)
+        ptp[mode] = [float(np.ptp(r.f_s[(r.t >= a) & (r.t < a + 1)])) for a in (1.0, 3.0)]
+    assert ptp["P"][1] < 0.1, ptp
+    early, late = ptp["PD"]
+    assert late > 1.0 and late > 0.8 * early, ptp  # neither dying out nor growing into a fault
+
+
+def _score(peak, settle, depth=1e-3):
+    return strikes.StrikeScore(peak, settle, 1, depth)
+
+
+def test_the_scoreboard_keeps_every_strike_per_mode_never_prints_nan_and_says_who_won():
+    """Issue 23 items 4, 6, 9: every strike is kept per mode (a small bounce does not hide
+    the strikes before it), no cell reads "nan", the settling row carries the one name the
+    verdicts use, and one plain line says which mode settled faster and struck softer."""
+    from app import impact
+
+    pd = [_score(120.0, 0.08), _score(118.0, math.nan), _score(3.0, 0.01, 0.0)]  # the last: a bounce
+    p = [_score(200.0, 0.15), _score(190.0, 0.12), _score(4.0, 0.02, 0.0)]
+    history = [(0.5 * k, {"PD": a, "P": b}) for k, (a, b) in enumerate(zip(pd, p, strict=True))]
+    text = impact.board_text({"PD": pd, "P": p}, history, "PD", nail=True)
+    assert "nan" not in text.lower()
+    assert f"median {strikes.SETTLING_NAME} [ms]" in text and "(2 of 3 settled)" in text
+    assert "strike 1 (t = 0.00 s)" in text and "strike 3 (t = 1.00 s)" in text  # all strikes listed
+    assert "| nail depth gained [mm] | 2.00 | 2.00 |" in text
+    line = impact.verdict_line({"PD": pd, "P": p}, "PD")
+    assert line == ("**In short:** PD settled faster (median force settling 45 ms against 120 ms); "
+                    "PD struck softer (median peak f_env 118 N against 190 N).")
+    assert line in text
+    none = impact.board_text({"PD": [_score(math.nan, math.nan, math.nan)]}, [], "PD", nail=True)
+    assert "nan" not in none.lower() and "n/a" in none
+    # the verdicts name the same settling
+    r = experiments.load_results()
+    assert strikes.SETTLING_NAME in experiments.verdict_text(experiments.PRESETS[0], r)
+    assert "f_s" in strikes.SETTLING_DEF and "results.md" in strikes.SETTLING_DEF
+
+
+def test_the_force_settling_follows_results_md_on_a_step_and_on_a_bounce():
+    t = np.arange(0, 0.5, 1e-4)
+    step = 10.0 * (1 - np.exp(-t / 0.02) * np.cos(2 * np.pi * 30 * t))  # 0 -> 10 N, decaying ring
+    ts = strikes.force_settling(t, step, 0.0)
+    env = 10.0 * np.exp(-t / 0.02)  # |ring| inside 5 % of the 10 N step once e^(-t/0.02) < 0.05
+    assert ts == pytest.approx(0.02 * math.log(20), abs=0.02) and ts <= 0.02 * math.log(20) + 1e-3
+    assert np.all(np.abs(step[t > ts] - 10.0) <= 0.5 + 1e-9) and env[-1] < 0.5
+    bounce = 10.0 * np.exp(-t / 0.01) * np.sin(2 * np.pi * 20 * t)  # back to 0: against its largest swing
+    assert 0.0 < strikes.force_settling(t, bounce, 0.0) < 0.1
