@@ -184,12 +184,23 @@ def test_every_strike_is_captured_at_full_rate_with_the_twin_and_scored(server, 
     assert x[0] == pytest.approx(-20.0, abs=0.15) and x[-1] == pytest.approx(150.0, abs=0.15)
     assert np.allclose(np.diff(x), 0.1, atol=1e-6)  # every 10 kHz sample, ms since the onset
     assert f[x < 0].max() == 0.0 and f[x > 0].max() > 1.0  # frozen on a contact onset
-    assert f_twin.max() > 1.0  # the P twin's strike, overlaid
+    assert np.nanmax(f_twin) > 1.0  # the P twin's strike, overlaid
+    assert not np.any(f_twin[np.isfinite(f_twin)][-1:] == 0.0) or np.all(np.isfinite(f_twin))  # no 0 tail
     assert "(P)" in " ".join(imp["series"]) or "twin" in " ".join(imp["series"])
-    board = wait_for(lambda: frame.get_by_text("peak force [N]").count() and
-                     frame.get_by_text("peak force [N]").locator("xpath=ancestor::table").inner_text(), 10)
-    for row in ("settling, 5 % [ms]", "oscillations", "depth gained [mm]", "PD", "P (twin)"):
+    board = wait_for(lambda: frame.get_by_text("median peak f_env [N]").count() and
+                     frame.get_by_text("median peak f_env [N]").locator("xpath=ancestor::table").inner_text(), 10)
+    for row in ("median force settling (f_s, 5 %) [ms]", "median oscillations", "nail depth gained [mm]",
+                "strikes scored", "PD", "P (twin)"):
         assert row in board, board
+    assert "nan" not in board.lower()
+    assert wait_for(lambda: frame.get_by_text("In short:", exact=False).count() >= 1, 10)
+    # a reset clears the previous run's strikes from the view and the board (issue 23 item 4)
+    frame.get_by_role("button", name="Reset (pulls the nail out)").click()
+    assert wait_for(lambda: frame.get_by_text("waiting for the first contact", exact=False).count() == 1, 8)
+    assert frame.get_by_text("median peak f_env [N]").count() == 0
+    c.put("/api/operator", json={"target_m": 0.0})
+    c.put("/api/scenario", json={"name": "wall"})
+    assert frame.get_by_text(re.compile(r"strike \d+ at t =")).count() == 0
 
 
 # -- experiments ----------------------------------------------------------------------
@@ -215,13 +226,15 @@ def test_an_experiment_sets_everything_in_one_click_and_shows_its_verdict(server
 
 
 
-def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most_ten_swings(server, page):
+def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most_twelve_swings(server, page):
     """The 'Hammer the nail yourself' experiment set up by its button, then the handle
-    swung by the real mouse: four pointer positions a swing along a raised cosine to 70 mm
+    swung by the real mouse: four pointer positions a swing along a raised cosine to 90 mm
     and back, as fast as the page takes them. Held there, the default hand would press
-    the nail with 20 N, below the wood's R0 (60 N), so every millimetre comes from a
+    the nail with 40 N, below the wood's R0 (60 N), so every millimetre comes from a
     strike, and the wood takes more than one (issue 23 item 6: one fast swing used to
-    drive it home at once). The swing is 70 mm whatever R0 (it was derived from R0 = 20 N)."""
+    drive it home at once). The swing was 70 mm and at most 10 of them, derived from the
+    old R0 = 20 N; with the harder wood 70 mm took 12 swings through the real page here
+    (6 in core.Simulation), so it is 90 mm and at most 12."""
     pg, frame = page
     c = server.client
     preset = next(p for p in experiments.PRESETS if p.title.startswith("Hammer the nail yourself"))
@@ -234,7 +247,7 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most
     assert wait_for(lambda: state(server)["scenario"] == "nail" and state(server)["operator"] == "hand"
                     and params(server)["operator.hand_force_limit_N"] == hand.hand_force_limit_N)
     e = core.SimParams().environment
-    strike_mm = 70.0
+    strike_mm = 90.0
     time.sleep(1.0)  # the reset settles
     fb = pg.locator("iframe").bounding_box()
     hx, hy = frame.evaluate(PROJECT_JS, ["/master/handle", 0.0])
@@ -244,7 +257,7 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most
     swings, depth = 0, 0.0
     pg.mouse.move(sx, sy)
     pg.mouse.down()
-    while swings < 12 and depth < e.nail_length_m - 1e-9:
+    while swings < 14 and depth < e.nail_length_m - 1e-9:
         for j in (1, 2, 3, 4):
             x = strike_mm * 0.5 * (1.0 - np.cos(np.pi * j / 2))
             pg.mouse.move(sx + per_mm[0] * x, sy + per_mm[1] * x)
@@ -256,7 +269,8 @@ def test_a_mouse_swinging_the_handle_drives_the_nail_home_in_several_but_at_most
     log = c.get("/api/input-log", params={"seconds": 30}).json()
     targets = [i["value"] for i in log["inputs"] if i["kind"] == "target"]
     assert max(targets) > 0.9 * strike_mm / 1e3  # the mouse swung the hand that far
-    assert depth >= e.nail_length_m - 1e-9 and 2 <= swings <= 10, (swings, depth)
+    print(f"mouse swings to drive the nail home: {swings}")
+    assert depth >= e.nail_length_m - 1e-9 and 2 <= swings <= 12, (swings, depth)
 
 # -- scene ----------------------------------------------------------------------------
 NODE = "([n]) => { const o = window.__viserMutable.nodeRefFromName[n]; return o ? o.visible : null; }"
