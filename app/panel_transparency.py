@@ -52,6 +52,8 @@ import numpy as np
 import viser
 import viser.uplot as uplot
 
+from .charts import PADDING
+
 log = logging.getLogger("yanksim.panel")
 FREQUENCIES_HZ = np.geomspace(0.5, 1000.0, 120)
 ATLAS_STIFFNESSES = (1e2, 1e3, 1e4, 3e4, 1e5, 3e5, 1e6)
@@ -149,6 +151,23 @@ def four_channel_limit_text(tr, kappa: float = 1.0) -> str:
     if math.isinf(edge):
         return head + f"|Z_t| is within 1 dB of |Z_e| up to {f[-1]:.3g} Hz here, the whole chart."
     return head + f"|Z_t| is within 1 dB of |Z_e| below {edge:.3g} Hz here."
+
+
+def atlas_text(a: Atlas, passivity: str = "off") -> str:
+    """The sentence under the atlas for ``a``, computed for parameters whose passivity
+    control is ``passivity``. The critical delay is linear and leaves passivity control
+    out (core.zwidth): with it on, the sentence says the curve is for passivity off and
+    gives no verdict on the live setting, which TDPA or wave variables may keep stable."""
+    tail = (f" (marker {1e3 * a.marker_latency_s:.0f} ms after the change; curve "
+            f"{len(a.curve)}/{len(ATLAS_STIFFNESSES)} points).")
+    if passivity != "off":
+        return (f"**Passivity control ({passivity}) is on: this curve and the critical delay are for "
+                f"passivity off**, the linear loop without it; the live run with {passivity} is not "
+                f"analysed here and may be stable above the curve, so your setting is not marked. "
+                f"At k = {a.k_Npm:.3g} N/m, without passivity control: critical delay "
+                f"{critical_text(a.critical_s)}; yours is {1e3 * a.delay_s:g} ms" + tail)
+    return (f"At k = {a.k_Npm:.3g} N/m, delay {1e3 * a.delay_s:g} ms: critical "
+            f"delay {critical_text(a.critical_s)}" + tail)
 
 
 def _with_marker(points: tuple, atlas: Atlas) -> tuple:
@@ -384,12 +403,13 @@ class TransparencyTab:
                         uplot.Series(label="|Z_t| (felt)", stroke="#e6553a", width=2),
                         uplot.Series(label="|Z_e| (environment)", stroke="#3a8ee6", width=1.5,
                                      dash=(5.0, 3.0))),
-                title="|Z| [dB re 1 N s/m]: Z_t on Z_e = transparent", scales={"x": log_x}, aspect=1.8)
+                title="|Z| [dB re 1 N s/m]: Z_t on Z_e = transparent", scales={"x": log_x}, aspect=1.8,
+                padding=PADDING)
             self.phase = gui.add_uplot(
                 zeros, (uplot.Series(label="f [Hz]"),
                         uplot.Series(label="Z_t", stroke="#e6553a", width=2),
                         uplot.Series(label="Z_e", stroke="#3a8ee6", width=1.5, dash=(5.0, 3.0))),
-                title="phase [deg]", scales={"x": log_x}, aspect=2.4)
+                title="phase [deg]", scales={"x": log_x}, aspect=2.4, padding=PADDING)
             self.atlas_chart = gui.add_uplot(
                 tuple(np.ones(2) for _ in range(4)),
                 (uplot.Series(label="k [N/m]"),
@@ -400,7 +420,7 @@ class TransparencyTab:
                  uplot.Series(label="critical at your k", stroke="#d14fc4", width=0,
                               points={"show": True, "size": 12, "fill": "#d14fc4"})),
                 title="Z-width: stable below the curve [ms] (0.55 s: every delay)",
-                scales={"x": log_x, "y": uplot.Scale(distr=3, log=10)}, aspect=1.8)
+                scales={"x": log_x, "y": uplot.Scale(distr=3, log=10)}, aspect=1.8, padding=PADDING)
             self.atlas_md = gui.add_markdown("")
         self._key = None
         self._asked = {}  # request number -> the params it was made with
@@ -441,19 +461,22 @@ class TransparencyTab:
             limit = four_channel_limit_text(tr, ch.position_scale * ch.force_scale)
             if limit:
                 self.status.content += "\n\n" + limit
+            if tr.notes:  # what the linear analysis leaves out (passivity, jitter, loss): say it
+                self.status.content += "\n\n**Left out of this analysis:** " + "; ".join(tr.notes) + "."
         a = self.worker.atlas
         if a is not None and a is not self._drawn_atlas:
             self._drawn_atlas = a
             ks = sorted({*ATLAS_STIFFNESSES, a.k_Npm})
             curve = dict(a.curve)
             y = np.array([_shown(curve[k]) if k in curve else math.nan for k in ks])
-            you = np.array([_shown(a.delay_s) if k == a.k_Npm else math.nan for k in ks])
+            asked = self._asked.get(a.request) or self.runner.view.params
+            passive = asked.channel.passivity
+            # with passivity control on, the curve is the loop without it: the live run may be
+            # stable above it, so the setting is not marked against it (no verdict it contradicts)
+            you = np.array([_shown(a.delay_s) if k == a.k_Npm and passive == "off" else math.nan for k in ks])
             crit = np.array([_shown(a.critical_s) if k == a.k_Npm else math.nan for k in ks])
             self.atlas_chart.data = (np.array(ks, float), y, you, crit)
-            self.atlas_md.content = (f"At k = {a.k_Npm:.3g} N/m, delay {1e3 * a.delay_s:g} ms: critical "
-                                     f"delay {critical_text(a.critical_s)} (marker "
-                                     f"{1e3 * a.marker_latency_s:.0f} ms after the change; curve "
-                                     f"{len(a.curve)}/{len(ATLAS_STIFFNESSES)} points).")
+            self.atlas_md.content = atlas_text(a, passive)
 
 
 def add_transparency_tab(panel) -> TransparencyTab:
