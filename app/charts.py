@@ -34,6 +34,9 @@ WINDOW_WALL_S = 4.0  # wall-clock seconds shown; simulated: WINDOW_WALL_S x spee
 MIN_WINDOW_S = 0.04  # the shortest simulated window (at 0.01x)
 COLUMNS = 250  # min/max pairs per chart (~1 per pixel column)
 AXIS_PX = 62  # room for the y tick labels ("-10000" at 11 px)
+# room [px] above the plot (half the top y tick label) and right of it (half the last x
+# tick label, "1,000"), so no tick label is cut at the chart's edge: top, right, bottom, left
+PADDING = (14, 20, 4, 4)
 MAIN, OTHER, HAND, TWIN = "#e6553a", "#3a8ee6", "#f0d9a0", "#ff4fd8"
 
 
@@ -135,7 +138,7 @@ class LiveCharts:
         with self.container:
             return self.gui.add_uplot(zeros, (uplot.Series(label="t - now [s]"), *series),
                                       title=f"{spec.title} [{spec.unit}]", scales=_scales(window, yr),
-                                      axes=_axes(spec.unit), aspect=2.0, order=order)
+                                      axes=_axes(spec.unit), aspect=2.0, order=order, padding=PADDING)
 
     def _set_range(self, key: str, yr: tuple[float, float]) -> None:
         if self._ranges.get(key) == yr:

@@ -24,7 +24,7 @@ import viser.uplot as uplot
 
 from core.strikes import SETTLING_NAME, StrikeScore, score_strike, strike_onsets
 
-from .charts import MAIN, TWIN
+from .charts import MAIN, PADDING, TWIN
 
 BEFORE_S, AFTER_S = 0.02, 0.15
 SCORE_S = 0.5
@@ -62,7 +62,7 @@ class ImpactView:
                 scales={"x": uplot.Scale(time=False, range=(-1e3 * BEFORE_S, 1e3 * AFTER_S))},
                 axes=(uplot.Axis(label="t - onset [ms]", size=34, labelSize=16),
                       uplot.Axis(label="[N]", size=62, labelSize=16)),
-                aspect=2.0, order=order + 1)
+                aspect=2.0, order=order + 1, padding=PADDING)
             self.board = gui.add_markdown("", order=order + 2)
 
     def request_clear(self) -> None:

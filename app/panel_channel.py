@@ -21,11 +21,13 @@ import core
 from core.envelope import RollingEnvelope
 
 from .callbacks import user_action
+from .charts import AXIS_PX, PADDING, y_range
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
 COLUMNS = 200
 CHART_CHANNELS = ("t", "channel_energy")
+OBSERVER_MIN_SPAN_MJ = 1.0  # the observer chart's smallest y span
 
 # (control, parameter, GUI value -> parameter value, parameter -> GUI value)
 _MS = (lambda v: float(v) * 1e-3, lambda s: round(s * 1e3, 3))
@@ -67,10 +69,13 @@ class ChannelFolder:
             self.chart = gui.add_uplot(
                 tuple(np.zeros(2) for _ in range(3)),
                 (uplot.Series(label="t - now [s]"),
-                 uplot.Series(label="min(W_m, W_s) [J]", stroke="#8fd14f", width=1.5),
+                 uplot.Series(label="min(W_m, W_s) [mJ]", stroke="#8fd14f", width=1.5),
                  uplot.Series(label="0", stroke="#888888", width=1, dash=(4.0, 4.0))),
-                title="Passivity observer [J]: < 0, the link generated energy",
-                scales={"x": uplot.Scale(time=False, range=(-WINDOW_S, 0.0))}, aspect=2.2, order=199)
+                title="Passivity observer [mJ]: < 0, the link generated energy",
+                scales=self._scales(None), aspect=2.2, order=199, padding=PADDING,
+                axes=(uplot.Axis(label="t - now [s]", size=34, labelSize=16),
+                      uplot.Axis(scale="y", label="[mJ]", size=AXIS_PX, labelSize=16)))
+        self._yr = None  # the y range drawn [mJ]: at least OBSERVER_MIN_SPAN_MJ, so ticks never read "-0"
         self._controls = ((self.delay, "delay_s", _MS), (self.jitter, "jitter_s", _MS),
                           (self.loss, "loss", _PCT), (self.impedance, "wave_impedance", _SAME))
         self._seen = -1
@@ -110,6 +115,13 @@ class ChannelFolder:
             if h.value != v:
                 h.value = v
 
+    @staticmethod
+    def _scales(yr) -> dict:
+        sc = {"x": uplot.Scale(time=False, range=(-WINDOW_S, 0.0))}
+        if yr is not None:
+            sc["y"] = uplot.Scale(range=(float(yr[0]), float(yr[1])))
+        return sc
+
     def update(self) -> None:
         """Redraw the observer chart from the samples new since the last redraw (at the
         live charts' rate: every other frame)."""
@@ -128,7 +140,12 @@ class ChannelFolder:
         xd, yd = self._env.view()
         if xd.shape[0] < 2:
             return
-        self.chart.data = (xd - xd[-1], np.nan_to_num(yd[0]), np.zeros_like(xd))
+        y = 1e3 * np.nan_to_num(yd[0])  # mJ: in J the ticks of a small energy all read "-0"
+        yr = y_range(float(y.min()), float(y.max()), OBSERVER_MIN_SPAN_MJ, self._yr)
+        if yr != self._yr:
+            self._yr = yr
+            self.chart.scales = self._scales(yr)
+        self.chart.data = (xd - xd[-1], y, np.zeros_like(xd))
 
 
 def add_channel_folder(panel) -> ChannelFolder:

@@ -24,6 +24,7 @@ from core.envelope import minmax_envelope
 from core.metrics import settling_time
 from core.strikes import SETTLING_NAME, score_strike, strike_onsets
 
+from .charts import PADDING
 from .impact import AFTER_S, BEFORE_S, SCORE_S
 from .pair import other_mode
 
@@ -79,7 +80,7 @@ def _live_and_replay(gui, x_label: str, title: str, x_scale):
                          (uplot.Series(label=x_label),
                           uplot.Series(label="live", stroke="#f39c12", width=1.5),
                           uplot.Series(label="replay", stroke="#5dade2", width=1.5)),
-                         title=title, scales={"x": x_scale}, aspect=2.0)
+                         title=title, scales={"x": x_scale}, aspect=2.0, padding=PADDING)
 
 
 class ReplayFolder:

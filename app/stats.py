@@ -116,23 +116,34 @@ class ErrorCount:
 
 
 class RateLimitedLog:
-    """At most one log line per ``interval_s``; the lines held back are counted and
-    reported with the next one, so a burst of late chunks is one line, not hundreds."""
+    """At most one log line per interval; the lines held back are counted and reported
+    with the next one, so a burst of late chunks is one line, not hundreds. The interval
+    starts at ``interval_s`` and doubles after each line logged, up to ``max_interval_s``,
+    so a loaded machine that is late all the time gets a summary every few minutes
+    instead of a constant stream; after a quiet ``max_interval_s`` it starts over."""
 
-    def __init__(self, logger: logging.Logger, interval_s: float = 10.0, clock=time.monotonic):
+    def __init__(self, logger: logging.Logger, interval_s: float = 10.0, clock=time.monotonic,
+                 max_interval_s: float = 300.0):
         self.logger, self.interval_s, self.clock = logger, interval_s, clock
+        self.max_interval_s = max(interval_s, max_interval_s)
         self._next = -float("inf")
+        self._wait = interval_s
         self.suppressed = 0
 
     def warning(self, msg: str, *args, exc_info: bool = False) -> bool:
-        """Log ``msg % args`` unless one was logged in the last ``interval_s``; True if logged."""
+        """Log ``msg % args`` unless one was logged within the current interval; True if logged."""
         now = self.clock()
         if now < self._next:
             self.suppressed += 1
             return False
+        if now - self._next > self.max_interval_s:  # quiet for long: start over at the shortest
+            self._wait = self.interval_s
         if self.suppressed:
-            msg += f" (and {self.suppressed} more like it since the last one logged)"
+            msg += f" (and {self.suppressed} more like it in the last {self._last_wait:.0f} s)"
             self.suppressed = 0
+        nxt = min(2 * self._wait, self.max_interval_s)
+        if nxt > self._wait or self._wait == self.max_interval_s:
+            msg += f"; the next such line in {self._wait:.0f} s at the earliest"
         self.logger.warning(msg, *args, exc_info=exc_info)
-        self._next = now + self.interval_s
+        self._next, self._last_wait, self._wait = now + self._wait, self._wait, nxt
         return True

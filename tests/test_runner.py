@@ -391,7 +391,26 @@ def test_rate_limited_log_reports_what_it_held_back(caplog):
         clock.t += 10.0
         assert lim.warning("x %d", 4)
     assert [r.getMessage() for r in caplog.records] == [
-        "x 1", "x 4 (and 2 more like it since the last one logged)"]
+        "x 1; the next such line in 10 s at the earliest",
+        "x 4 (and 2 more like it in the last 10 s); the next such line in 20 s at the earliest"]
+
+
+def test_a_machine_late_all_the_time_gets_a_summary_every_few_minutes_not_a_stream(caplog):
+    """Issue 23 item 7: late every second for 30 min logged 180 lines at one per 10 s;
+    the interval now doubles up to 5 min (10 lines), and starts over after a quiet spell."""
+    clock = FakeClock()
+    lim = RateLimitedLog(logging.getLogger("yanksim.test"), interval_s=10.0, clock=clock)
+    with caplog.at_level(logging.WARNING, logger="yanksim.test"):
+        for _ in range(1800):
+            lim.warning("late chunk")
+            clock.t += 1.0
+        n = len(caplog.records)
+        clock.t += 700.0  # quiet for longer than the longest interval
+        lim.warning("late chunk")
+    times = [0, 10, 30, 70, 150, 310, 610, 910, 1210, 1510]
+    assert n == len(times), [r.getMessage() for r in caplog.records]
+    assert "(and 299 more like it in the last 300 s)" in caplog.records[n - 1].getMessage()
+    assert caplog.records[-1].getMessage().endswith("the next such line in 10 s at the earliest")
 
 
 def test_longest_gap_of_the_last_minute_forgets_older_gaps():
