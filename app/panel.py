@@ -27,6 +27,7 @@ import viser
 
 import core
 from core.simulation import CSV_READ_HINT, csv_units
+from core.strikes import SETTLING_DEF
 
 from .callbacks import user_action
 from .charts import LiveCharts
@@ -81,6 +82,30 @@ HAND = (
     FieldSpec("hand_force_limit_N", "hand force limit", "N", lambda p: p.operator.hand_force_limit_N,
               bounds=(1, 500)),
 )
+GLOSSARY = "  \n".join((
+    "**yank**: the time derivative of force [N/s], here from the alpha-beta-gamma filter on each "
+    "RFOB estimate; PD force control feeds the yank error back (w2), P does not (w2 = 0).",
+    "**RFOB**: reaction force observer; it estimates the outside force on a motor from its current "
+    "and motion (f_m on the master, f_s on the slave; + when the outside pushes against +x). "
+    "**DOB**: disturbance observer, which makes each motor an acceleration-controlled plant.",
+    "**f_env**: the true contact force of the environment (the impact view's curves).",
+    "**PD on** (the grey dashed line in the live charts): high while PD ran, low while P ran.",
+    "**e_p, e_f**: position error x_m - x_s and force error f_m + f_s (0: action = reaction).",
+    "**Z_t**: the impedance the operator feels through the teleoperator (force over velocity at "
+    "the hand); **Z_e**: the environment's, which the slave meets. Z_t = Z_e: perfect transparency.",
+    "**Llewellyn**: the criterion for a two-port to be absolutely stable (stable with every "
+    "passive operator and environment); the Transparency tab counts the frequencies where it holds.",
+    "**critical delay / Z-width**: the one-way delay above which the linear loop becomes unstable "
+    "on a wall of that stiffness (passivity control left out).",
+    "**TDPA**: time-domain passivity approach: an observer of the energy the link creates and a "
+    "damper that takes it out. **wave**: wave variables (position-position only).",
+    f"**{SETTLING_DEF}**.",
+    "**strike**: a contact onset after at least 50 ms without contact; its peak is the largest f_env.",
+    "**runner woke late Nx**: the simulation thread woke more than 50 ms after the previous time "
+    "(a loaded machine); it then ran the steps it owed, so the simulated run is unchanged.",
+))
+
+
 def saturation_note(state, params) -> str:
     """A status line when a motor's command sits at its force limit (the hand can push
     harder than the 10 N motors can answer: the slave then stops pressing harder and the
@@ -265,6 +290,9 @@ class Panel:
                                              hint=_scenario_hint())
             self.scenario_md = gui.add_markdown("")
             self.reset = gui.add_button(reset_label(v.scenario.name))
+            self.defaults = gui.add_button("Reset to defaults", color="gray",
+                                           hint="Table I and every other parameter back to its default, PD, "
+                                                "no twin, 1x, the scenario's start, the hand on the master")
             self.pause = gui.add_checkbox("Pause", v.paused)
             self.step = gui.add_button("Single step (1 ms)")
             with gui.add_form(None) as self._speed_form:
@@ -311,6 +339,8 @@ class Panel:
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
         self.replay = add_replay_folder(self)  # the same hand through the other mode (app.panel_replay)
         self.transparency = add_transparency_tab(self)  # Z_t and Z-width, live (app.panel_transparency)
+        with gui.add_folder("Glossary (what the names mean)", expand_by_default=False):
+            self.glossary = gui.add_markdown(GLOSSARY)
 
     # -- building ------------------------------------------------------------------------
     def _field(self, spec: FieldSpec, p: core.SimParams) -> NumberField:
@@ -353,6 +383,7 @@ class Panel:
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
         self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
         self.reset.on_click(user(lambda e: (r.reset(), self.impact.request_clear())))
+        self.defaults.on_click(user(lambda e: self.reset_to_defaults()))
         self.pause.on_update(user(lambda e: r.set_run(paused=bool(self.pause.value))))
         self.step.on_click(user(self._single_step))
         self._speed_form.on_submit(user(lambda e: r.set_run(
@@ -365,6 +396,21 @@ class Panel:
         self.preset.on_update(user(self._apply_preset))
         self.experiment.on_update(user(lambda e: self._show_experiment()))
         self.run_experiment.on_click(user(self._run_experiment))
+
+    def reset_to_defaults(self) -> None:
+        """Every parameter back to core.SimParams()'s (Table I and the rest), PD, no twin,
+        running at 1x, the scenario restarted with the hand on the master (it stays)."""
+        r = self.runner
+        r.set_compare(False, force_control="other", architecture="same", passivity="same")
+        now = r.view.params.flat()
+        changes = {k: val for k, val in core.SimParams().replace(force_control="PD").flat().items()
+                   if now.get(k) != val}
+        if changes:
+            r.set_params(**changes)
+        r.set_scenario(r.view.scenario.name)  # its start and its own operator
+        r.set_run(paused=False, speed=1.0)
+        self.impact.request_clear()
+        self.sync(force=True)
 
     def _reset_camera(self, event) -> None:
         fit_camera(event.client)
@@ -487,7 +533,7 @@ class Panel:
             f"t = {v.t:.2f} s, {v.operator}{nail}  \n"
             f"x_m {1e3 * s['x_m']:.2f} mm, x_s {1e3 * s['x_s']:.2f} mm{twin}  \n"
             f"real time x{st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.1f} ms  \n"
-            f"late chunks {st.late_chunks}{fault}")  # short lines: no wrapping that moves the panel
+            f"runner woke late {st.late_chunks}x, caught up{fault}")  # short lines: no wrapping
         if v.scenario.environment == "nail":
             e = v.params.environment
             need = e.nail_r0_N + e.nail_r1_Npm * v.nail_depth
