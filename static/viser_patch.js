@@ -43,4 +43,18 @@
     queued = true;
     setTimeout(() => { queued = false; hideLogBoxes(); }, 50);
   }).observe(document.documentElement, {childList: true, subtree: true, characterData: true});
+
+  // 3. Tell the embedding page (static/index.html) what the viewer is doing: connected
+  //    to the server, then its panel and scene are there (the page hides its overlay).
+  if (window.parent !== window) {
+    let said = "";
+    const tell = setInterval(() => {
+      const m = window.__viserMutable;
+      const ready = !!(m && m.nodeRefFromName && m.nodeRefFromName["/master/handle"] &&
+                       document.querySelector("label"));
+      const what = ready ? "yanksim-viewer-ready" : (m && m.sendMessage ? "yanksim-viewer-connecting" : "");
+      if (what && what !== said) { said = what; window.parent.postMessage(what, "*"); }
+      if (ready) clearInterval(tell);
+    }, 250);
+  }
 })();
