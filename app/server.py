@@ -115,7 +115,10 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
     warning = host_warning(host)
     if warning:
         print(warning, flush=True)
-    print(f"yanksim: compiling the kernel ... {warm_up():.1f} s", flush=True)
+    print("yanksim: compiling the simulator (numba: 30-60 s on a first start, a few seconds from "
+          "its cache later) ...", flush=True)
+    print(f"yanksim: simulator ready in {warm_up():.1f} s; starting the 3D viewer and the web server ...",
+          flush=True)
     runner, viewer, app = build(scenario, force_control, host, viser_port, port=port,
                                 allow_hosts=tuple(allow_hosts))
     url = f"http://{'127.0.0.1' if host in ANY_INTERFACE else host}:{port}/"
