@@ -17,8 +17,9 @@ def test_run_prints_a_summary_and_writes_csv(tmp_path):
                 "--set", "w1=150", "--out", str(out))
     assert p.returncode == 0, p.stderr
     assert "peak_f_env_N" in p.stdout and "force_settling_s" in p.stdout
-    data = np.loadtxt(out, delimiter=",", skiprows=2)
+    data = np.loadtxt(out, delimiter=",", skiprows=4)  # 3 comment lines (the units among them), a header
     assert data.shape[0] == 10_000
+    assert out.read_text().splitlines()[2].startswith("# units: t: time [s]")
 
 
 def test_run_writes_npz(tmp_path):
