@@ -157,7 +157,7 @@ class ReplayFolder:
                                f"{SETTLING_NAME} {settle_txt}, nail +{1e3 * depth:.2f} mm")
             else:
                 strikes_txt = "; no strikes"
-            return f"largest slave force f_s {d['peak_N']:.2f} N{strikes_txt}"
+            return f"peak slave force f_s (RFOB, whole 10 s) {d['peak_N']:.2f} N{strikes_txt}"
         m = c["modes"]
         self.summary.content = (f"**live ({m['live']})**: {fig('live')}  \n"
                                 f"**replay ({m['replay']})**: {fig('replay')}  \n"

@@ -226,8 +226,9 @@ class OperatorParams(_Rules):
     it at ~20 Hz). The default is a firm arm that can hammer: an arm's endpoint
     stiffness is a few hundred to a few thousand N/m and a person briefly pushes 100 N
     without effort; 10 N s/m lets the hammer rebound. (A 200 N/m hand limited to 20 N
-    cannot drive experiment 2's nail: its strikes stay below the wood's R0 = 60 N.) The analyses of a soft hand pressing a spring name their own
-    hand (core.operators.SOFT_HAND).
+    cannot drive experiment 2's nail: its strikes stay below the wood's R0 = 60 N.)
+    The analyses of a soft hand pressing a spring name their own hand
+    (core.operators.SOFT_HAND).
     hammer_*: experiment 2's scripted hammering hand: K = hammer_stiffness_Npm,
     D = hammer_damping_Nspm, limited to hammer_force_limit_N; its target swings between
     hammer_back_m and hammer_strike_m with period hammer_period_s (raised cosine) for

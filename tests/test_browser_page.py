@@ -19,7 +19,8 @@ from tests.conftest import open_page
 UPLOTS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(u => ({
   title: u.chart.root.querySelector('.u-title') ? u.chart.root.querySelector('.u-title').textContent : '',
   y: u.chart.scales.y ? [u.chart.scales.y.min, u.chart.scales.y.max] : null,
-  ticks: (u.chart.axes[1] && u.chart.axes[1]._values) ? Array.from(u.chart.axes[1]._values).map(String) : null,
+  ticks: (u.chart.axes[1] && u.chart.axes[1]._values)
+    ? Array.from(u.chart.axes[1]._values).map(String) : null,
   data: u.chart.data.map(d => Array.from(d, x => (x === null || Number.isNaN(x)) ? null : x))}))"""
 
 
@@ -72,7 +73,8 @@ def test_log_sliders_show_no_log10_box_and_the_observer_ticks_read_no_minus_zero
     assert row.get_by_role("slider").count() == 1  # the slider itself stays
     frame.get_by_role("tab", name="Live charts").click()
     server.client.put("/api/scenario", json={"name": "wall"})
-    obs = wait_for(lambda: (lambda c: c if c and c["ticks"] else None)(chart(frame, "Passivity observer [mJ]")))
+    obs = wait_for(lambda: (lambda c: c if c and c["ticks"] else None)(
+        chart(frame, "Passivity observer [mJ]")))
     assert obs, "no passivity observer chart in mJ"
     assert obs["y"][1] - obs["y"][0] >= 1.0 - 1e-9, obs["y"]
     assert not [t for t in obs["ticks"] if t.strip() in ("-0", "−0")], obs["ticks"]

@@ -27,6 +27,7 @@ def test_replay_button_shows_the_same_hand_through_the_other_mode(server, browse
         summary = frame.get_by_text(f"replay ({other})")
         summary.wait_for(timeout=30_000)
         text = frame.get_by_text(f"live ({mode})").locator("xpath=..").inner_text()
-        assert "peak" in text and "N" in text, text
+        # named apart from the strikes' median peak f_env
+        assert "peak slave force f_s" in text and "N" in text, text
     finally:
         pg.close()
