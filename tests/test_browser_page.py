@@ -73,9 +73,15 @@ def test_log_sliders_show_no_log10_box_and_the_observer_ticks_read_no_minus_zero
     assert row.get_by_role("slider").count() == 1  # the slider itself stays
     frame.get_by_role("tab", name="Live charts").click()
     server.client.put("/api/scenario", json={"name": "wall"})
-    obs = wait_for(lambda: (lambda c: c if c and c["ticks"] else None)(
-        chart(frame, "Passivity observer [mJ]")))
-    assert obs, "no passivity observer chart in mJ"
+    title = frame.get_by_text("Passivity observer [mJ]", exact=False)
+    if wait_for(lambda: title.count() >= 1, 10):
+        title.first.scroll_into_view_if_needed()  # a chart out of sight may not be drawn
+
+    def drawn():  # a chart of a tab shown before may linger among the test points: the drawn one
+        return next((c for c in frame.evaluate(UPLOTS)
+                     if c["title"].startswith("Passivity observer [mJ]") and c["ticks"]), None)
+    obs = wait_for(drawn, 20)
+    assert obs, ("no passivity observer chart in mJ", [c["title"] for c in frame.evaluate(UPLOTS)])
     assert obs["y"][1] - obs["y"][0] >= 1.0 - 1e-9, obs["y"]
     assert not [t for t in obs["ticks"] if t.strip() in ("-0", "−0")], obs["ticks"]
 
