@@ -350,3 +350,49 @@ def test_the_force_settling_follows_results_md_on_a_step_and_on_a_bounce():
     assert np.all(np.abs(step[t > ts] - 10.0) <= 0.5 + 1e-9) and env[-1] < 0.5
     bounce = 10.0 * np.exp(-t / 0.01) * np.sin(2 * np.pi * 20 * t)  # back to 0: against its largest swing
     assert 0.0 < strikes.force_settling(t, bounce, 0.0) < 0.1
+
+
+def test_the_twin_impact_curve_is_not_drawn_where_the_twin_has_no_samples_and_a_restart_clears():
+    """Issue 23 item 4: the twin struck 100 ms after the main run, so 60 ms after its
+    onset its samples end; the curve must stop there (NaN, not drawn), not drop to 0 (a
+    contact lost that never was). A restart blanks the chart, the title and the board."""
+    import contextlib
+
+    from app import impact
+
+    T, now = 1e-4, 1.16
+    t = np.arange(0.0, now + T / 2, T)
+
+    def hit(t0):
+        f = np.where(t >= t0, 5.0 + 40.0 * np.exp(-(t - t0) / 0.01), 0.0)
+        return np.vstack([t, f, np.where(t >= t0, 1e-4, 0.0), f])
+    runs = {False: hit(1.0), True: hit(1.1)}
+    view = types.SimpleNamespace(t=now, compare=True, force_control="PD",
+                                 scenario=types.SimpleNamespace(name="nail", environment="nail"))
+
+    def samples(seconds, twin=False, channels=None):
+        d = runs[twin]
+        return d[:, d[0] > now - seconds]
+    runner = types.SimpleNamespace(view=view, samples=samples)
+
+    class Gui:
+        def add_markdown(self, text, order=None):
+            return types.SimpleNamespace(content=text)
+
+        def add_uplot(self, data, series, **kw):
+            return types.SimpleNamespace(data=data)
+
+    iv = impact.ImpactView(Gui(), contextlib.nullcontext(), runner)
+    iv.frame(runs[False][0], runs[False][1])
+    x, y, yt = iv.chart.data
+    assert x[0] == pytest.approx(-20.0, abs=0.15) and x[-1] == pytest.approx(150.0, abs=0.15)
+    have = np.isfinite(yt)
+    assert have.any() and np.nanmax(yt) > 40.0
+    assert x[have].max() == pytest.approx(60.0, abs=0.2)  # the twin's samples end 60 ms after its onset
+    assert np.all(~have[x > 60.2])  # ... and nothing is drawn after (no 0 N tail)
+    assert np.all(yt[have & (x < 0)] == 0.0)  # before its onset: no contact, drawn as 0
+    assert "strike 1" in iv.md_title.content
+    view.t = 0.01  # the run restarted
+    iv.frame(np.array([0.005, 0.01]), np.zeros(2))
+    assert iv.md_title.content == impact.WAITING and iv.board.content == "" and iv.strikes == 0
+    assert not np.isfinite(iv.chart.data[1]).any()
