@@ -105,14 +105,19 @@ def patched_client_page() -> bytes:
 def client_page_route():
     """The route answering GET / on the viewer's port with :func:`patched_client_page`
     (websocket upgrades on / fall through to viser)."""
-    body = patched_client_page()
-    headers = Headers({"Content-Type": "text/html; charset=utf-8", "Content-Length": str(len(body)),
-                       "Cache-Control": "no-cache"})
+    import gzip
+
+    plain = patched_client_page()
+    packed = gzip.compress(plain)  # as viser serves it: 0.8 MB of HTML is ~0.25 MB gzipped
 
     def route(connection, request):
         if request.headers.get("Upgrade", "").lower() == "websocket":
             return None
-        return Response(200, "OK", headers.copy(), body)
+        zipped = "gzip" in request.headers.get("Accept-Encoding", "")
+        body = packed if zipped else plain
+        return Response(200, "OK", Headers({"Content-Type": "text/html; charset=utf-8",
+                                            "Content-Length": str(len(body)), "Cache-Control": "no-cache",
+                                            "Content-Encoding": "gzip" if zipped else "identity"}), body)
     return route
 
 
