@@ -82,8 +82,10 @@ def test_rfob_subtracts_identified_friction():
 
 
 def test_nail_depth_never_decreases_and_stops_when_home():
-    p = core.SimParams()
-    r = core.simulate("nail", "P", duration=7.0)
+    # a soft wood (the old default, 20 N + 2000 N/m) that the scripted hammer drives home
+    # in 7 s; the default's harder wood takes several strikes more (issue 23 item 6)
+    p = core.SimParams().replace(nail_r0_N=20.0, nail_r1_Npm=2000.0)
+    r = core.simulate("nail", "P", duration=7.0, params=p)
     d = r.nail_depth
     assert np.all(np.diff(d) >= 0.0)
     assert d[-1] == pytest.approx(p.environment.nail_length_m)
