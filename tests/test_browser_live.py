@@ -187,8 +187,8 @@ def test_every_strike_is_captured_at_full_rate_with_the_twin_and_scored(server, 
     assert np.nanmax(f_twin) > 1.0  # the P twin's strike, overlaid
     assert not np.any(f_twin[np.isfinite(f_twin)][-1:] == 0.0) or np.all(np.isfinite(f_twin))  # no 0 tail
     assert "(P)" in " ".join(imp["series"]) or "twin" in " ".join(imp["series"])
-    board = wait_for(lambda: frame.get_by_text("median peak f_env [N]").count() and
-                     frame.get_by_text("median peak f_env [N]").locator("xpath=ancestor::table").inner_text(), 10)
+    cell = frame.get_by_text("median peak f_env [N]")
+    board = wait_for(lambda: cell.count() and cell.locator("xpath=ancestor::table").inner_text(), 10)
     for row in ("median force settling (f_s, 5 %) [ms]", "median oscillations", "nail depth gained [mm]",
                 "strikes scored", "PD", "P (twin)"):
         assert row in board, board
