@@ -26,6 +26,8 @@ import numpy as np
 import viser
 
 import core
+from core.simulation import CSV_READ_HINT, csv_units
+from core.strikes import SETTLING_DEF
 
 from .callbacks import user_action
 from .charts import LiveCharts
@@ -37,7 +39,7 @@ from .panel_channel import add_channel_folder
 from .panel_replay import add_replay_folder
 from .panel_transparency import add_transparency_tab
 from .report import wall_hint
-from .runner import SPEED_RANGE, Runner
+from .runner import COPY_PIECE, SPEED_RANGE, Runner
 from .scene import fit_camera
 
 log = logging.getLogger("yanksim.panel")
@@ -81,6 +83,30 @@ HAND = (
     FieldSpec("hand_force_limit_N", "hand force limit", "N", lambda p: p.operator.hand_force_limit_N,
               bounds=(1, 500)),
 )
+GLOSSARY = "  \n".join((
+    "**yank**: the time derivative of force [N/s], here from the alpha-beta-gamma filter on each "
+    "RFOB estimate; PD force control feeds the yank error back (w2), P does not (w2 = 0).",
+    "**RFOB**: reaction force observer; it estimates the outside force on a motor from its current "
+    "and motion (f_m on the master, f_s on the slave; + when the outside pushes against +x). "
+    "**DOB**: disturbance observer, which makes each motor an acceleration-controlled plant.",
+    "**f_env**: the true contact force of the environment (the impact view's curves).",
+    "**PD on** (the grey dashed line in the live charts): high while PD ran, low while P ran.",
+    "**e_p, e_f**: position error x_m - x_s and force error f_m + f_s (0: action = reaction).",
+    "**Z_t**: the impedance the operator feels through the teleoperator (force over velocity at "
+    "the hand); **Z_e**: the environment's, which the slave meets. Z_t = Z_e: perfect transparency.",
+    "**Llewellyn**: the criterion for a two-port to be absolutely stable (stable with every "
+    "passive operator and environment); the Transparency tab counts the frequencies where it holds.",
+    "**critical delay / Z-width**: the one-way delay above which the linear loop becomes unstable "
+    "on a wall of that stiffness (passivity control left out).",
+    "**TDPA**: time-domain passivity approach: an observer of the energy the link creates and a "
+    "damper that takes it out. **wave**: wave variables (position-position only).",
+    f"**{SETTLING_DEF}**.",
+    "**strike**: a contact onset after at least 50 ms without contact; its peak is the largest f_env.",
+    "**runner woke late Nx**: the simulation thread woke more than 50 ms after the previous time "
+    "(a loaded machine); it then ran the steps it owed, so the simulated run is unchanged.",
+))
+
+
 def saturation_note(state, params) -> str:
     """A status line when a motor's command sits at its force limit (the hand can push
     harder than the 10 N motors can answer: the slave then stops pressing harder and the
@@ -137,19 +163,22 @@ def _scenario_hint() -> str:
 
 
 def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
-    """The export: a header with the run, the parameters and the units (core.CHANNEL_DOC),
-    then one row a sample; the twin's channels (``twin_*``, its mode named) beside the
-    main run's when compare is on, empty before the twin started. Nine significant
+    """The export: comment lines (how to read it, the run, the parameters and the units,
+    core.CHANNEL_DOC), a header line, then one row a sample; the twin's channels
+    (``twin_*``, its mode named) beside the main run's at the same steps (``twin``: as
+    :func:`export_samples` copies it, its newest samples at the main run's newest) when
+    compare is on, empty before the twin started. Nine significant
     digits; |x| < CSV_TINY written as 0 (no 3.5e-46 from a decaying filter)."""
     mode = v.force_control
     names = list(core.CHANNELS)
     other = "P" if mode == "PD" else "PD"
-    lines = [f"# yanksim export: scenario {v.scenario.name}, force control {mode}"
-             + (f", twin in {other} (columns twin_*)" if twin is not None else "")
+    lines = [f"# yanksim export, {CSV_READ_HINT}",
+             f"# scenario {v.scenario.name}, force control {mode}"
+             + (f", twin in {other} (columns twin_*, the same steps: twin_t = t)" if twin is not None else "")
              + f", operator {v.operator}, t_end = {v.t:.4f} s, exported "
              + datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")]
     lines.append("# parameters: " + "; ".join(f"{k}={val}" for k, val in v.params.flat().items()))
-    lines.append("# units: " + "; ".join(f"{c}: {core.CHANNEL_DOC[c]}" for c in names))
+    lines.append("# " + csv_units())
     cols = names + ([f"twin_{c}" for c in names] if twin is not None else [])
     lines.append(",".join(cols))
     block = main
@@ -166,6 +195,53 @@ def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
     if twin is not None:
         body = body.replace("nan", "")  # the state is finite (the guard): nan only pads the twin
     return "\n".join(lines) + "\n" + body
+
+
+def export_samples(runner: Runner, seconds: float, twin: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(main, twin) copies of the newest ``seconds`` of every channel, the twin's (None
+    without ``twin`` or a twin) at the same control steps as the main run's (its newest
+    at the main's newest, shorter if it started later). Copied a piece at a time through
+    the command path, both runs' piece in the same command, at step indices fixed by the
+    first: the runner never stops for one big copy and never moves one run against the
+    other. A restart midway ends the copy there (the newest part is returned)."""
+    if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
+        raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
+
+    def first(pair):
+        epoch, end, held, T = pair.mark(False)
+        n = min(held, int(round(seconds / T)))
+        tw = None
+        if twin and pair.twin is not None:
+            _, t_end, t_held, _ = pair.mark(True)
+            tw = (t_end, min(n, t_held))
+        return epoch, end, n, tw
+
+    epoch, end, n, tw = runner.command(first, changes=False)
+    width = len(core.CHANNELS)
+    main = np.empty((width, n))
+    other = np.full((width, n), np.nan) if tw is not None else None
+    lo_twin = end - tw[1] if tw is not None else end  # main step index of the twin's oldest sample
+
+    def take(pair, s: int, m: int):
+        a = pair.piece(False, epoch, s, m)
+        b = None
+        if a is not None and tw is not None and s + m > lo_twin:
+            lo = max(s, lo_twin)
+            b = (lo - s, pair.piece(True, epoch, lo - end + tw[0], s + m - lo))
+        return a, b
+
+    k = n  # main[:, k:] is filled
+    while k > 0:
+        m = min(COPY_PIECE, k)
+        start = end - (n - k) - m
+        a, b = runner.command(lambda pair, s=start, m=m: take(pair, s, m), changes=False)
+        if a is None or (b is not None and b[1] is None):
+            break
+        main[:, k - m:k] = a
+        if b is not None:
+            other[:, k - m + b[0]:k] = b[1]
+        k -= m
+    return main[:, k:], (other[:, k:] if other is not None else None)
 
 
 def csv_name(v) -> str:
@@ -215,6 +291,9 @@ class Panel:
                                              hint=_scenario_hint())
             self.scenario_md = gui.add_markdown("")
             self.reset = gui.add_button(reset_label(v.scenario.name))
+            self.defaults = gui.add_button("Reset to defaults", color="gray",
+                                           hint="Table I and every other parameter back to its default, PD, "
+                                                "no twin, 1x, the scenario's start, the hand on the master")
             self.pause = gui.add_checkbox("Pause", v.paused)
             self.step = gui.add_button("Single step (1 ms)")
             with gui.add_form(None) as self._speed_form:
@@ -261,6 +340,8 @@ class Panel:
         self.channel = add_channel_folder(self)  # delay, architecture, passivity (app.panel_channel)
         self.replay = add_replay_folder(self)  # the same hand through the other mode (app.panel_replay)
         self.transparency = add_transparency_tab(self)  # Z_t and Z-width, live (app.panel_transparency)
+        with gui.add_folder("Glossary (what the names mean)", expand_by_default=False):
+            self.glossary = gui.add_markdown(GLOSSARY)
 
     # -- building ------------------------------------------------------------------------
     def _field(self, spec: FieldSpec, p: core.SimParams) -> NumberField:
@@ -305,7 +386,8 @@ class Panel:
         self.robot.on_click(user(lambda e: r.set_operator("robot")))
         self.hammer.on_click(user(lambda e: r.set_operator("hammer")))
         self.scenario.on_update(user(lambda e: r.set_scenario(self.scenario.value)))
-        self.reset.on_click(user(lambda e: r.reset()))
+        self.reset.on_click(user(lambda e: (r.reset(), self.impact.request_clear())))
+        self.defaults.on_click(user(lambda e: self.reset_to_defaults()))
         self.pause.on_update(user(lambda e: r.set_run(paused=bool(self.pause.value))))
         self.step.on_click(user(self._single_step))
         self._speed_form.on_submit(user(lambda e: r.set_run(
@@ -318,6 +400,21 @@ class Panel:
         self.preset.on_update(user(self._apply_preset))
         self.experiment.on_update(user(lambda e: self._show_experiment()))
         self.run_experiment.on_click(user(self._run_experiment))
+
+    def reset_to_defaults(self) -> None:
+        """Every parameter back to core.SimParams()'s (Table I and the rest), PD, no twin,
+        running at 1x, the scenario restarted with the hand on the master (it stays)."""
+        r = self.runner
+        r.set_compare(False, force_control="other", architecture="same", passivity="same")
+        now = r.view.params.flat()
+        changes = {k: val for k, val in core.SimParams().replace(force_control="PD").flat().items()
+                   if now.get(k) != val}
+        if changes:
+            r.set_params(**changes)
+        r.set_scenario(r.view.scenario.name)  # its start and its own operator
+        r.set_run(paused=False, speed=1.0)
+        self.impact.request_clear()
+        self.sync(force=True)
 
     def _reset_camera(self, event) -> None:
         fit_camera(event.client)
@@ -332,7 +429,7 @@ class Panel:
 
     def _run_experiment(self, event) -> None:
         apply_preset(self.runner, self._preset_for())
-        self.impact.clear()
+        self.impact.request_clear()
         self.sync(force=True)
 
     @staticmethod
@@ -374,8 +471,7 @@ class Panel:
         """(file name, CSV bytes) of the last ``seconds``, with the twin's when it runs
         (copies through the command path: call off viser's event loop)."""
         v = self.runner.view
-        main = self.runner.samples(seconds)
-        twin = self.runner.samples(seconds, twin=True) if v.compare else None
+        main, twin = export_samples(self.runner, seconds, v.compare)
         return csv_name(v), csv_text(main, twin, v).encode()
 
     # -- pull state into the controls ----------------------------------------------------
@@ -441,7 +537,7 @@ class Panel:
             f"t = {v.t:.2f} s, {v.operator}{nail}  \n"
             f"x_m {1e3 * s['x_m']:.2f} mm, x_s {1e3 * s['x_s']:.2f} mm{twin}  \n"
             f"real time x{st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.1f} ms  \n"
-            f"late chunks {st.late_chunks}{fault}")  # short lines: no wrapping that moves the panel
+            f"runner woke late {st.late_chunks}x, caught up{fault}")  # short lines: no wrapping
         if v.scenario.environment == "nail":
             e = v.params.environment
             need = e.nail_r0_N + e.nail_r1_Npm * v.nail_depth

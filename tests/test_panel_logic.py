@@ -4,8 +4,10 @@ closed-form signals, the CSV export, the experiments' verdicts read from results
 
 from __future__ import annotations
 
+import io
 import json
 import math
+import time
 import types
 
 import numpy as np
@@ -122,13 +124,16 @@ def test_the_csv_export_has_the_run_parameters_units_and_twin_and_no_tiny_number
     twin = np.full((n, 3), 2.0)
     text = panel.csv_text(main, twin, _view(True))
     lines = text.splitlines()
-    assert lines[0].startswith("# yanksim export: scenario wall, force control PD, twin in P")
-    assert "controller.y1=" in lines[1] and "environment.wall_stiffness_Npm=100000.0" in lines[1]
+    assert lines[0] == '# yanksim export, read it with pandas.read_csv(path, comment="#"): ' \
+                       'the lines starting with # describe the run'
+    assert lines[1].startswith("# scenario wall, force control PD, twin in P")
+    assert "controller.y1=" in lines[2] and "environment.wall_stiffness_Npm=100000.0" in lines[2]
     for c in core.CHANNELS:
-        assert f"{c}: {core.CHANNEL_DOC[c]}" in lines[2]
-    header = lines[3].split(",")
+        assert f"{c}: {core.CHANNEL_DOC[c]}" in lines[3]
+    header = lines[4].split(",")
     assert header == list(core.CHANNELS) + [f"twin_{c}" for c in core.CHANNELS]
-    rows = [r.split(",") for r in lines[4:]]
+    assert list(_export_rows(text).columns) == header
+    rows = [r.split(",") for r in lines[5:]]
     assert len(rows) == 5 and rows[2][3] == "0" and rows[1][4] in ("0", "-0")
     assert rows[0][n] == "" and rows[2][n] == "2" and rows[4][0] == "0.25"
     assert "e-46" not in text and "e-320" not in text
@@ -205,27 +210,35 @@ def test_the_spring_is_drawn_compressing():
     assert len(a) == len(b)  # the same turns in less length
 
 
-def test_the_hammering_hand_drives_the_nail_home_in_at_most_ten_mouse_like_swings():
+def test_the_hammering_hand_drives_the_nail_home_in_several_but_at_most_ten_mouse_like_swings():
     """The 'Hammer the nail yourself' hand, swung as a mouse sends it: the target
-    updated at 20 Hz along a raised cosine 0 -> 80 mm -> 0 every 0.8 s (the live app
-    smooths it by hand_target_tau_s). The default hand drives it home; the soft hand of
-    0.1 (200 N/m limited to 20 N) stalls (< 5 mm after 10)."""
-    def strikes_home(changes: dict, most: int = 14) -> tuple[int, float]:
+    updated at 20 Hz along a raised cosine 0 -> peak -> 0 (the live app smooths it by
+    hand_target_tau_s). The wood (issue 23 item 6: R0 = 60 N, R1 = 5000 N/m) takes
+    several strikes even from a fast swing, and a typical one drives it home within ten;
+    the soft hand of 0.1 (200 N/m limited to 20 N) stalls (< 5 mm after 10). (With the
+    old wood, 20 N + 2000 N/m, one fast swing drove the nail home in one strike; the old
+    0.8 s swing of this test no longer reaches R0 and is left out.)"""
+    def strikes_home(changes: dict, most: int = 14, peak_m: float = 0.08, updates: int = 8):
         p = core.SimParams().replace(**changes)
         sim = core.Simulation(p, "nail")
         sim.set_operator("hand")
         n = int(round(0.05 / p.T_s))
+        gains = []
         for k in range(1, most + 1):
-            for j in range(16):
-                sim.set_operator_target(0.04 * (1 - math.cos(2 * math.pi * j / 16)))
+            d0 = sim.nail_depth
+            for j in range(updates):
+                sim.set_operator_target(0.5 * peak_m * (1 - math.cos(2 * math.pi * j / updates)))
                 sim.step(n)
+            gains.append(sim.nail_depth - d0)
             if sim.nail_depth >= p.environment.nail_length_m - 1e-9:
-                return k, sim.nail_depth
-        return most + 1, sim.nail_depth
+                return k, sim.nail_depth, gains
+        return most + 1, sim.nail_depth, gains
 
-    k, depth = strikes_home({})
-    assert k <= 10, (k, depth)
-    k0, depth0 = strikes_home(core.operators.SOFT_HAND, most=10)
+    k, depth, _ = strikes_home({})  # 80 mm in 0.4 s
+    assert 3 <= k <= 10, (k, depth)
+    k, depth, gains = strikes_home({}, peak_m=0.1, updates=6)  # 100 mm in 0.3 s: a fast one
+    assert k >= 3 and max(gains) < 0.6 * core.SimParams().environment.nail_length_m, (k, gains)
+    k0, depth0, _ = strikes_home(core.operators.SOFT_HAND, most=10)
     assert k0 > 10 and depth0 < 5e-3, (k0, depth0)
 
 
@@ -238,3 +251,148 @@ def test_the_status_says_when_a_motor_sits_at_its_force_limit():
         sim.step(20_000)
         notes.append(panel.saturation_note(sim.state, sim.params))
     assert notes[0] == "  \n**motor at its force limit:** master 10 N, slave 10 N" and notes[1] == ""
+
+
+def _export_rows(text: str):
+    import pandas
+
+    return pandas.read_csv(io.StringIO(text), comment="#")
+
+
+def test_the_export_reads_main_and_twin_at_the_same_steps_while_the_runner_runs():
+    """Issue 23 item 2: a 10 s export (three pieces of COPY_PIECE) copied while the
+    runner runs in real time: twin_t == t in every row the twin has, and pandas reads the
+    file with comment="#" as its first line says. (Copying the main run and the twin in
+    two separate copies shifted the twin by the runner's progress between them.)"""
+    from app.runner import Runner
+
+    r = Runner(scenario="wall")
+    r.start()
+    try:
+        r.set_compare(True)
+        r.set_run(speed=1.0)
+        time.sleep(0.3)
+        r.single_step(1)  # paused, then stepped: fill the rings fast instead of waiting 10 s
+        r.set_run(paused=False)
+        deadline = time.monotonic() + 30
+        while r.view.t < 10.5 and time.monotonic() < deadline:
+            r.single_step(r._pair.chunk_cap)
+        r.set_run(paused=False)
+        main, twin = panel.export_samples(r, 10.0, True)
+        text = panel.csv_text(main, twin, r.view)
+    finally:
+        r.stop()
+    first = text.splitlines()[0]
+    assert first.startswith("# yanksim export, read it with pandas.read_csv(path, comment=\"#\")"), first
+    df = _export_rows(text)
+    assert len(df) == main.shape[1] >= 100_000 - 2
+    have = df["twin_t"].notna().to_numpy()
+    assert have.sum() > 0.9 * len(df)
+    t, tt = df["t"].to_numpy(), df["twin_t"].to_numpy()
+    bad = np.nonzero(have & (t != tt))[0]
+    assert not len(bad), (len(bad), t[bad[:3]], tt[bad[:3]])
+
+
+def test_the_pd_unstable_preset_says_what_the_sim_does_a_sustained_oscillation():
+    """Issue 23 item 5: the preset promised a divergence-guard reset that never comes.
+    The PD run rings at a steady size (the slave's motor at its limit), without a fault;
+    P settles; the text says so."""
+    p = next(x for x in experiments.PRESETS if x.title.startswith("PD unstable"))
+    assert "sustained oscillation" in p.look_for and "guard never trips" in p.look_for
+    assert "until the divergence guard resets" not in p.look_for
+    ptp = {}
+    for mode in ("P", "PD"):
+        r = core.simulate("wall", mode, duration=4.0, params=experiments.preset_params(p),
+                          operator="constant")
+        assert r.fault == "", (mode, r.fault)
+        ptp[mode] = [float(np.ptp(r.f_s[(r.t >= a) & (r.t < a + 1)])) for a in (1.0, 3.0)]
+    assert ptp["P"][1] < 0.1, ptp
+    early, late = ptp["PD"]
+    assert late > 1.0 and late > 0.8 * early, ptp  # neither dying out nor growing into a fault
+
+
+def _score(peak, settle, depth=1e-3):
+    return strikes.StrikeScore(peak, settle, 1, depth)
+
+
+def test_the_scoreboard_keeps_every_strike_per_mode_never_prints_nan_and_says_who_won():
+    """Issue 23 items 4, 6, 9: every strike is kept per mode (a small bounce does not hide
+    the strikes before it), no cell reads "nan", the settling row carries the one name the
+    verdicts use, and one plain line says which mode settled faster and struck softer."""
+    from app import impact
+
+    pd = [_score(120.0, 0.08), _score(118.0, math.nan), _score(3.0, 0.01, 0.0)]  # the last: a bounce
+    p = [_score(200.0, 0.15), _score(190.0, 0.12), _score(4.0, 0.02, 0.0)]
+    history = [(0.5 * k, {"PD": a, "P": b}) for k, (a, b) in enumerate(zip(pd, p, strict=True))]
+    text = impact.board_text({"PD": pd, "P": p}, history, "PD", nail=True)
+    assert "nan" not in text.lower()
+    assert f"median {strikes.SETTLING_NAME} [ms]" in text and "(2 of 3 settled)" in text
+    assert "strike 1 (t = 0.00 s)" in text and "strike 3 (t = 1.00 s)" in text  # all strikes listed
+    assert "| nail depth gained [mm] | 2.00 | 2.00 |" in text
+    line = impact.verdict_line({"PD": pd, "P": p}, "PD")
+    assert line == ("**In short:** PD settled faster (median force settling 45 ms against 120 ms); "
+                    "PD struck softer (median peak f_env 118 N against 190 N).")
+    assert line in text
+    none = impact.board_text({"PD": [_score(math.nan, math.nan, math.nan)]}, [], "PD", nail=True)
+    assert "nan" not in none.lower() and "n/a" in none
+    # the verdicts name the same settling
+    r = experiments.load_results()
+    assert strikes.SETTLING_NAME in experiments.verdict_text(experiments.PRESETS[0], r)
+    assert "f_s" in strikes.SETTLING_DEF and "results.md" in strikes.SETTLING_DEF
+
+
+def test_the_force_settling_follows_results_md_on_a_step_and_on_a_bounce():
+    t = np.arange(0, 0.5, 1e-4)
+    step = 10.0 * (1 - np.exp(-t / 0.02) * np.cos(2 * np.pi * 30 * t))  # 0 -> 10 N, decaying ring
+    ts = strikes.force_settling(t, step, 0.0)
+    env = 10.0 * np.exp(-t / 0.02)  # |ring| inside 5 % of the 10 N step once e^(-t/0.02) < 0.05
+    assert ts == pytest.approx(0.02 * math.log(20), abs=0.02) and ts <= 0.02 * math.log(20) + 1e-3
+    assert np.all(np.abs(step[t > ts] - 10.0) <= 0.5 + 1e-9) and env[-1] < 0.5
+    bounce = 10.0 * np.exp(-t / 0.01) * np.sin(2 * np.pi * 20 * t)  # back to 0: against its largest swing
+    assert 0.0 < strikes.force_settling(t, bounce, 0.0) < 0.1
+
+
+def test_the_twin_impact_curve_is_not_drawn_where_the_twin_has_no_samples_and_a_restart_clears():
+    """Issue 23 item 4: the twin struck 100 ms after the main run, so 60 ms after its
+    onset its samples end; the curve must stop there (NaN, not drawn), not drop to 0 (a
+    contact lost that never was). A restart blanks the chart, the title and the board."""
+    import contextlib
+
+    from app import impact
+
+    T, now = 1e-4, 1.16
+    t = np.arange(0.0, now + T / 2, T)
+
+    def hit(t0):
+        f = np.where(t >= t0, 5.0 + 40.0 * np.exp(-(t - t0) / 0.01), 0.0)
+        return np.vstack([t, f, np.where(t >= t0, 1e-4, 0.0), f])
+    runs = {False: hit(1.0), True: hit(1.1)}
+    view = types.SimpleNamespace(t=now, compare=True, force_control="PD",
+                                 scenario=types.SimpleNamespace(name="nail", environment="nail"))
+
+    def samples(seconds, twin=False, channels=None):
+        d = runs[twin]
+        return d[:, d[0] > now - seconds]
+    runner = types.SimpleNamespace(view=view, samples=samples)
+
+    class Gui:
+        def add_markdown(self, text, order=None):
+            return types.SimpleNamespace(content=text)
+
+        def add_uplot(self, data, series, **kw):
+            return types.SimpleNamespace(data=data)
+
+    iv = impact.ImpactView(Gui(), contextlib.nullcontext(), runner)
+    iv.frame(runs[False][0], runs[False][1])
+    x, y, yt = iv.chart.data
+    assert x[0] == pytest.approx(-20.0, abs=0.15) and x[-1] == pytest.approx(150.0, abs=0.15)
+    have = np.isfinite(yt)
+    assert have.any() and np.nanmax(yt) > 40.0
+    assert x[have].max() == pytest.approx(60.0, abs=0.2)  # the twin's samples end 60 ms after its onset
+    assert np.all(~have[x > 60.2])  # ... and nothing is drawn after (no 0 N tail)
+    assert np.all(yt[have & (x < 0)] == 0.0)  # before its onset: no contact, drawn as 0
+    assert "strike 1" in iv.md_title.content
+    view.t = 0.01  # the run restarted
+    iv.frame(np.array([0.005, 0.01]), np.zeros(2))
+    assert iv.md_title.content == impact.WAITING and iv.board.content == "" and iv.strikes == 0
+    assert not np.isfinite(iv.chart.data[1]).any()
