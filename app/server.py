@@ -29,6 +29,7 @@ from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS, guarded_h11, rais
 from .feel import FEEL_MAX_MESSAGE, FEEL_PING_S
 from .hosts import ANY_INTERFACE, LOOPBACK, HostPolicy
 from .runner import Runner
+from .starting import StartingPage
 
 log = logging.getLogger("yanksim")
 
@@ -117,13 +118,19 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
     warning = host_warning(host)
     if warning:
         print(warning, flush=True)
-    print("yanksim: compiling the simulator (numba: 30-60 s on a first start, a few seconds from "
-          "its cache later) ...", flush=True)
-    print(f"yanksim: simulator ready in {warm_up():.1f} s; starting the 3D viewer and the web server ...",
-          flush=True)
-    runner, viewer, app = build(scenario, force_control, host, viser_port, port=port,
-                                allow_hosts=tuple(allow_hosts))
     url = f"http://{'127.0.0.1' if host in ANY_INTERFACE else host}:{port}/"
+    # a browser opened now gets a page that says what is happening (app.starting)
+    starting = StartingPage(host, port, tuple(allow_hosts))
+    try:
+        print(f"yanksim: compiling the simulator (numba: 10-30 s on a first start, a few seconds from "
+              f"its cache later); {url} already says so ...", flush=True)
+        print(f"yanksim: simulator ready in {warm_up():.1f} s; starting the 3D viewer and the web "
+              "server ...", flush=True)
+        starting.phase = "starting the 3D viewer and the web server"
+        runner, viewer, app = build(scenario, force_control, host, viser_port, port=port,
+                                    allow_hosts=tuple(allow_hosts))
+    finally:
+        starting.close()
     print(f"yanksim: open {url}   (3D viewer on port {viewer.port}, API docs at {url}docs)", flush=True)
     # The app's only websocket is the feel feed (viser serves its own port): its messages
     # are refused above FEEL_MAX_MESSAGE bytes as they arrive (close 1009), before
