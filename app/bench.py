@@ -270,6 +270,8 @@ def versus_first_release(base: str = FIRST_RELEASE, rounds: int = 5, tree: str |
 
 
 def first_release_table(res: dict) -> str:
+    """The speed guard's result (:func:`versus_first_release`) as a markdown table: each
+    case's rate in both trees and their ratio."""
     lines = [f"| case | first release {res['base']} [M periods/s] | this tree [M periods/s] | ratio |",
              "|---|---|---|---|"]
     for c, r in res["ratio"].items():

@@ -18,13 +18,15 @@ from golden_trace import CASES, COMMIT  # noqa: E402
 
 GOLDEN = np.load(ROOT / "tests" / "data" / f"golden_{COMMIT}.npz")
 OLD_CHANNELS = str(GOLDEN[f"{CASES[0][0]}:channels"]).split(",")
+OLD_WOOD = {"nail_r0_N": 20.0, "nail_r1_Npm": 2000.0}
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
 def test_delay_zero_is_bit_identical_to_the_kernel_before_the_channel(case):
     # tools/golden_trace.py ran these cases on commit ffebf5b's core, before the channel
     name, sc, fc, dur, op, kw = case
-    r = core.simulate(sc, fc, duration=dur, operator=op, **{**SOFT_HAND, **kw})  # 0.1's hand
+    # the hand and the nail's wood of ffebf5b (issue 23 made the wood harder)
+    r = core.simulate(sc, fc, duration=dur, operator=op, **{**SOFT_HAND, **OLD_WOOD, **kw})
     assert list(core.CHANNELS[:len(OLD_CHANNELS)]) == OLD_CHANNELS
     a = np.ascontiguousarray(r.array()[:len(OLD_CHANNELS)], dtype=np.float64)
     coarse = GOLDEN[f"{name}:every200"]

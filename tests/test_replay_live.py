@@ -51,7 +51,8 @@ def test_a_replay_in_the_other_mode_keeps_the_hand_and_changes_the_response(serv
     p = subprocess.run([sys.executable, "-m", "app.cli", "replay", str(path), "--force-control", "PD",
                         "--set", "w2=5", "--out", str(out)], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
-    data = np.loadtxt(out, delimiter=",", skiprows=2)
+    rows = [ln for ln in out.read_text().splitlines() if not ln.startswith("#")]
+    data = np.loadtxt(rows[1:], delimiter=",")  # the # lines, then one header line
     same = core.replay(log)
     # the hand is the same (CSV rounds to its printed digits); the slave's response is not
     assert np.allclose(data[:, core.CHANNELS.index("target")], same.target, rtol=1e-8, atol=1e-12)
