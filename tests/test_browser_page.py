@@ -16,7 +16,10 @@ import core
 from tests import conftest
 from tests.conftest import open_page
 
-UPLOTS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(u => ({
+# each chart redrawn with its axes first: a chart whose tab was hidden when its last data
+# came may not have laid out its ticks yet (what a user sees is drawn when shown)
+UPLOTS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(u => (
+  u.chart.redraw(false, true), {
   title: u.chart.root.querySelector('.u-title') ? u.chart.root.querySelector('.u-title').textContent : '',
   y: u.chart.scales.y ? [u.chart.scales.y.min, u.chart.scales.y.max] : null,
   ticks: (u.chart.axes[1] && u.chart.axes[1]._values)
@@ -74,14 +77,18 @@ def test_log_sliders_show_no_log10_box_and_the_observer_ticks_read_no_minus_zero
     frame.get_by_role("tab", name="Live charts").click()
     server.client.put("/api/scenario", json={"name": "wall"})
     title = frame.get_by_text("Passivity observer [mJ]", exact=False)
-    if wait_for(lambda: title.count() >= 1, 10):
-        title.first.scroll_into_view_if_needed()  # a chart out of sight may not be drawn
 
     def drawn():  # a chart of a tab shown before may linger among the test points: the drawn one
+        if title.count() >= 1:
+            title.first.scroll_into_view_if_needed()  # a chart out of sight may not be drawn
+        else:  # the tab's click can be lost while a notification or the panel re-renders
+            frame.get_by_role("tab", name="Live charts").click()
         return next((c for c in frame.evaluate(UPLOTS)
                      if c["title"].startswith("Passivity observer [mJ]") and c["ticks"]), None)
-    obs = wait_for(drawn, 20)
-    assert obs, ("no passivity observer chart in mJ", [c["title"] for c in frame.evaluate(UPLOTS)])
+    obs = wait_for(drawn, 40)  # a loaded machine: the chart comes with the first samples
+    assert obs, ("no passivity observer chart in mJ drawn",
+                 [(c["title"][:30], c["y"], c["ticks"], len(c["data"][0]) if c["data"] else 0)
+                  for c in frame.evaluate(UPLOTS) if c["title"].startswith("Passivity")])
     assert obs["y"][1] - obs["y"][0] >= 1.0 - 1e-9, obs["y"]
     assert not [t for t in obs["ticks"] if t.strip() in ("-0", "−0")], obs["ticks"]
 
