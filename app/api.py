@@ -419,6 +419,29 @@ def _input_log_pieces(d: dict, per_piece: int = 200) -> Iterator[bytes]:
     yield b"]}"
 
 
+def _permitted(sem, what: str, fetch, pieces, **kw):
+    """A download that holds one of ``sem``'s permits from the copy (``fetch()``, taken
+    now) until its last piece (``pieces(copy)``) is sent or the client goes: 503 while
+    all are out (``what``: "2 input logs", for the message)."""
+    if not sem.acquire(blocking=False):
+        raise HTTPException(503, f"{what} are being sent already; retry shortly",
+                            headers={"Retry-After": "1"})
+    permit = _Permit(sem)
+    try:
+        data = fetch()
+    except BaseException:
+        permit.release()
+        raise
+
+    def stream():
+        try:
+            yield from pieces(data)
+        finally:
+            permit.release()
+
+    return _Stream(stream(), permit, **kw)
+
+
 class _Permit:
     """One slot of a semaphore, released once whichever path gets there first."""
 
@@ -651,26 +674,12 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
         """The last ``seconds`` (at most 30) of full-rate samples, streamed as CSV (a header
         line of channel names) or JSON (one array per channel). The copy is taken between
         chunks and formatted off the runner, a piece at a time."""
-        if not exports.acquire(blocking=False):
-            raise HTTPException(503, f"{MAX_EXPORTS} recordings are being sent already; retry shortly",
-                                headers={"Retry-After": "1"})
-        permit = _Permit(exports)
-        try:
-            data = runner.samples(seconds)
-        except BaseException:
-            permit.release()
-            raise
-
-        def stream(pieces):
-            try:
-                yield from pieces
-            finally:
-                permit.release()
-
         if format == "json":
-            return _Stream(stream(_json_pieces(data)), permit, media_type="application/json")
-        return _Stream(stream(_csv_pieces(data)), permit, media_type="text/csv",
-                       headers={"Content-Disposition": 'attachment; filename="yanksim.csv"'})
+            return _permitted(exports, f"{MAX_EXPORTS} recordings", lambda: runner.samples(seconds),
+                              _json_pieces, media_type="application/json")
+        return _permitted(exports, f"{MAX_EXPORTS} recordings", lambda: runner.samples(seconds),
+                          _csv_pieces, media_type="text/csv",
+                          headers={"Content-Disposition": 'attachment; filename="yanksim.csv"'})
 
     @app.get("/api/input-log", responses={200: {
         "description": "core.replay's input log: a state checkpoint, the parameters, scenario and "
@@ -685,23 +694,8 @@ def create_app(runner: Runner, viser_port: int | None = None, lifespan=None,
         the runner a piece at a time and streamed. The log holds at most
         core.replay.MAX_INPUTS inputs and MAX_PARAM_SETS parameter sets: when full it
         starts again from a fresh checkpoint, so it reaches back less than ``seconds``."""
-        if not input_logs.acquire(blocking=False):
-            raise HTTPException(503, f"{MAX_INPUT_LOGS} input logs are being sent already; retry shortly",
-                                headers={"Retry-After": "1"})
-        permit = _Permit(input_logs)
-        try:
-            log_json = runner.input_log(seconds)
-        except BaseException:
-            permit.release()
-            raise
-
-        def stream(pieces):
-            try:
-                yield from pieces
-            finally:
-                permit.release()
-
-        return _Stream(stream(_input_log_pieces(log_json)), permit, media_type="application/json")
+        return _permitted(input_logs, f"{MAX_INPUT_LOGS} input logs", lambda: runner.input_log(seconds),
+                          _input_log_pieces, media_type="application/json")
 
     host_policy = policy or HostPolicy()
     add_feel_route(app, runner, lambda host, origin: not host_policy.refusal(host, origin))
