@@ -5,8 +5,8 @@ then the servers; the runner and viser start and stop in FastAPI's lifespan, so 
 and SIGTERM (which uvicorn turns into a graceful exit) stop everything within ~2 s,
 even with a websocket client that never reads.
 
-Both ports answer only the host names the server was started for (:mod:`app.hosts`)
-and limit their connections (:mod:`app.connections`).
+Both ports answer only the host names the server was started for (:mod:`app.web.hosts`)
+and limit their connections (:mod:`app.web.connections`).
 """
 
 from __future__ import annotations
@@ -24,12 +24,12 @@ import uvicorn
 
 import core
 
-from .api import create_app
-from .connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS, guarded_h11, raise_descriptor_limit
-from .feel import FEEL_MAX_MESSAGE, FEEL_PING_S
-from .hosts import ANY_INTERFACE, LOOPBACK, HostPolicy
-from .runner import Runner
-from .starting import StartingPage
+from .live.runner import Runner
+from .web.api import create_app
+from .web.connections import HEAD_TIMEOUT_S, MAX_HTTP_CONNECTIONS, guarded_h11, raise_descriptor_limit
+from .web.feel import FEEL_MAX_MESSAGE, FEEL_PING_S
+from .web.hosts import ANY_INTERFACE, LOOPBACK, HostPolicy
+from .web.starting import StartingPage
 
 log = logging.getLogger("yanksim")
 
@@ -61,7 +61,7 @@ def build(scenario: str = "nail", force_control: str = "PD", host: str = "127.0.
           allow_hosts: tuple[str, ...] = ()):
     """(runner, viewer, app) wired together, not yet started. Both servers answer the
     host names of ``host`` and ``allow_hosts``, and pages from ``port`` and viser's port."""
-    from .viewer import Viewer
+    from .gui.viewer import Viewer
 
     policy = HostPolicy(host, allow_hosts)
     runner = Runner(params, scenario=scenario, force_control=force_control)
@@ -119,7 +119,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
     if warning:
         print(warning, flush=True)
     url = f"http://{'127.0.0.1' if host in ANY_INTERFACE else host}:{port}/"
-    # a browser opened now gets a page that says what is happening (app.starting)
+    # a browser opened now gets a page that says what is happening (app.web.starting)
     starting = StartingPage(host, port, tuple(allow_hosts))
     try:
         print(f"yanksim: compiling the simulator (numba: 10-30 s on a first start, a few seconds from "

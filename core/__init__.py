@@ -5,26 +5,23 @@ Pure numerics (numpy, numba), no threads, no web, no UI. Three lines to an exper
 >>> import core
 >>> r = core.simulate("wall", force_control="P", duration=2.0)
 >>> core.metrics.settling_time(r.t, r.f_s, band=0.05)
+
+The floor plan (each arrow an import; none goes back):
+
+- :mod:`core.physics`: the 10 kHz loop, the fused kernel and every block it inlines.
+- :mod:`core.params` (the one rule book of every parameter), :mod:`core.records` (the
+  kernel's data by name), :mod:`core.scenarios`, :mod:`core.simulation` (the Python face
+  of the kernel), :mod:`core.input_log` (record and replay), :mod:`core.metrics`.
+- :mod:`core.analysis`: linearisation, delay, transparency, Z-width, contact.
+- :mod:`core.paper`: the paper's experiments.
+- :mod:`core.studies`: parameter studies, here or on a Dask cluster.
+
+physics <- params, records <- simulation <- analysis, paper, studies.
 """
 
-from . import (
-    architectures,
-    channel,
-    controller,
-    environments,
-    filters,
-    guard,
-    metrics,
-    observers,
-    operators,
-    passivity,
-    plant,
-    records,
-)
-from .architectures import ARCHITECTURES
-from .controller import FORCE_CONTROL_MODES
-from .environments import ENVIRONMENTS
-from .operators import OPERATORS
+from . import analysis, metrics, paper, physics, records, studies
+from .analysis.transparency import Transparency, transparency  # noqa: I001 (after simulation)
+from .input_log import InputLog, InputRecorder, replay
 from .params import (
     ChannelParams,
     ControllerParams,
@@ -35,13 +32,15 @@ from .params import (
     PlantParams,
     SimParams,
 )
-from .passivity import PASSIVITY_MODES
+from .physics.architectures import ARCHITECTURES
+from .physics.controller import FORCE_CONTROL_MODES
+from .physics.environments import ENVIRONMENTS
+from .physics.operators import OPERATORS
+from .physics.passivity import PASSIVITY_MODES
 from .records import CHANNEL_DOC, CHANNELS
-from .replay import InputLog, InputRecorder, replay
 from .scenarios import SCENARIOS, Scenario, get_scenario
 from .simulation import Result, Simulation, simulate
-from .sweep import StudyInterrupted, study, sweep  # (imports core.designs and core.batch too)
-from .transparency import Transparency, transparency  # core.transparency is the function, as core.sweep
+from .studies.sweep import StudyInterrupted, study, sweep
 
 __all__ = [
     "ARCHITECTURES", "CHANNELS", "CHANNEL_DOC", "ENVIRONMENTS", "FORCE_CONTROL_MODES", "OPERATORS",
@@ -49,6 +48,5 @@ __all__ = [
     "ObserverParams", "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
     "InputLog", "InputRecorder", "replay", "Result", "Simulation", "simulate",
     "StudyInterrupted", "study", "sweep", "Transparency", "transparency",
-    "architectures", "batch", "channel", "controller", "designs", "environments", "filters", "guard",
-    "metrics", "observers", "operators", "passivity", "plant", "records",
+    "analysis", "metrics", "paper", "physics", "records", "studies",
 ]

@@ -15,11 +15,11 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
-from .architectures import ACCEL_DAMPING_NSPM, ARCHITECTURES, TDPA_ARCHITECTURES, WAVE_ARCHITECTURES
-from .channel import CAPACITY_STEPS
-from .controller import FORCE_CONTROL_MODES, scaled_sigmas
-from .filters import YANK_SOURCES, check_alpha_beta_gamma
-from .passivity import PASSIVITY_MODES
+from .physics.architectures import ACCEL_DAMPING_NSPM, ARCHITECTURES, TDPA_ARCHITECTURES, WAVE_ARCHITECTURES
+from .physics.channel import CAPACITY_STEPS
+from .physics.controller import FORCE_CONTROL_MODES, scaled_sigmas
+from .physics.filters import YANK_SOURCES, check_alpha_beta_gamma
+from .physics.passivity import PASSIVITY_MODES
 
 
 def _num(obj, name: str) -> float:
@@ -216,7 +216,7 @@ class ControllerParams(_Rules):
 
 @dataclass(frozen=True)
 class OperatorParams(_Rules):
-    """What acts on the master (core.operators).
+    """What acts on the master (core.physics.operators).
 
     constant_force_N: experiment 1's push in +x: the force of the ``constant`` force
     source and the force reference F_ref of the operator ``robot``.
@@ -228,7 +228,7 @@ class OperatorParams(_Rules):
     without effort; 10 N s/m lets the hammer rebound. (A 200 N/m hand limited to 20 N
     cannot drive experiment 2's nail: its strikes stay below the wood's R0 = 60 N.)
     The analyses of a soft hand pressing a spring name their own hand
-    (core.operators.SOFT_HAND).
+    (core.physics.operators.SOFT_HAND).
     hammer_*: experiment 2's scripted hammering hand: K = hammer_stiffness_Npm,
     D = hammer_damping_Nspm, limited to hammer_force_limit_N; its target swings between
     hammer_back_m and hammer_strike_m with period hammer_period_s (raised cosine) for
@@ -311,8 +311,8 @@ class EnvironmentParams(_Rules):
 
 @dataclass(frozen=True)
 class ChannelParams(_Rules):
-    """The link between master and slave: communication channel (core.channel),
-    bilateral architecture (core.architectures), passivity (core.passivity), scaling.
+    """The link between master and slave: communication channel (core.physics.channel),
+    bilateral architecture (core.physics.architectures), passivity (core.physics.passivity), scaling.
 
     delay_s: one-way delay, the same each way, in whole control periods
     (round(delay_s / T_s)); 0 is the delay-free loop. jitter_s: the largest random extra
@@ -321,19 +321,19 @@ class ChannelParams(_Rules):
     loss: probability that a packet is lost (the receiver holds the last value), 0-1.
     seed: of the jitter and loss draws, applied at the next reset (runs repeat exactly).
     architecture: "acceleration" (the paper, eqs. 31-33), "position-position",
-    "force-position", "four-channel" (Lawrence 1993); see core.architectures.
+    "force-position", "four-channel" (Lawrence 1993); see core.physics.architectures.
     passivity: "off", "tdpa" (passivity observer and variable damper at the motors, for
     every architecture but force-position) or "wave" (wave variables, for
-    position-position only), see core.passivity; wave_impedance: the wave
+    position-position only), see core.physics.passivity; wave_impedance: the wave
     impedance b [N s/m] (20: the hand's damping, between the devices' 1 N s/m and the
     slave servo's 30 N s/m).
     position_scale, force_scale: the slave follows position_scale x_m; the operator feels
-    force_scale times the slave's force (core.controller says how eqs. 31-33 change).
+    force_scale times the slave's force (core.physics.controller says how eqs. 31-33 change).
     Wave mode needs both scales 1 (a scaled wave channel is not passive).
     accel_cutoff_radps: four-channel only, the cut-off g_a [rad/s] of each side's estimate
     of the other side's acceleration, a first-order lag on the difference of the velocity
-    it receives, a' = g_a s/(s + g_a) v' (core.architectures.lag_derivative). 0, the
-    default, takes the rule of core.architectures, g_a = 18 N s/m / (m_n,m (1 + kappa))
+    it receives, a' = g_a s/(s + g_a) v' (core.physics.architectures.lag_derivative). 0, the
+    default, takes the rule of core.physics.architectures, g_a = 18 N s/m / (m_n,m (1 + kappa))
     (kappa = position_scale force_scale; 30 rad/s for the 0.3 kg devices unscaled): the
     largest that keeps a spring contact Routh-stable for the hand's 20 N s/m. Otherwise
     0 < g_a < pi/T. The estimate's lag is what the operator feels of the devices' mass,
@@ -445,7 +445,7 @@ class SimParams:
         c*dt/m <= 1 (half the method's stability limit, the other half for margin); the
         Coulomb friction's regularised slope Fc / v_eps is a damper like any other, and
         the identified friction the RFOB subtracts must be one the plant could have."""
-        from .plant import COULOMB_V_EPS
+        from .physics.plant import COULOMB_V_EPS
 
         dt = self.T_s / self.substeps
         e, o = self.environment, self.operator
@@ -486,7 +486,7 @@ class SimParams:
     @property
     def accel_cutoff_in_use_radps(self) -> float:
         """The four-channel's acceleration-estimate cut-off g_a [rad/s] the kernel uses:
-        ``channel.accel_cutoff_radps`` if set (> 0), else core.architectures' rule
+        ``channel.accel_cutoff_radps`` if set (> 0), else core.physics.architectures' rule
         g_a = ACCEL_DAMPING_NSPM / (m_n,m (1 + kappa)), kappa = position_scale force_scale."""
         ch = self.channel
         if ch.accel_cutoff_radps > 0.0:

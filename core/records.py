@@ -15,14 +15,14 @@ an index into a flat array):
   sigmas, the discrete poles of the lags, the environment and operator codes).
 - ``SAMPLE``: one output sample; the channels are its fields, documented in
   :data:`CHANNEL_DOC` (the one list of channels the API, CSV and charts read).
-- ``state.link`` (:data:`LINK`): the communication channel (core.channel): per direction
+- ``state.link`` (:data:`LINK`): the communication channel (core.physics.channel): per direction
   a ring buffer of the packets in flight and what the receiver holds, the random
-  generator, the passivity observers' energies (core.passivity) and the few states the
-  architectures keep (core.architectures). It is the bulk of the state record
+  generator, the passivity observers' energies (core.physics.passivity) and the few states the
+  architectures keep (core.physics.architectures). It is the bulk of the state record
   (:data:`STATE_BYTES`): the ring holds 0.55 s of packets at 10 kHz.
 
 Every field is 8 bytes (the ring buffers are arrays of 8-byte numbers), so a record is
-also a flat float64 vector (``flat_index``): that is how :mod:`core.linearize` perturbs
+also a flat float64 vector (``flat_index``): that is how :mod:`core.analysis.linearize` perturbs
 the state.
 """
 
@@ -33,10 +33,10 @@ import math
 
 import numpy as np
 
-from .channel import N_COLS, N_SLOTS, steps
-from .controller import scaled_sigmas
-from .environments import ENVIRONMENTS
-from .operators import OPERATORS
+from .physics.channel import N_COLS, N_SLOTS, steps
+from .physics.controller import scaled_sigmas
+from .physics.environments import ENVIRONMENTS
+from .physics.operators import OPERATORS
 
 F8, I8, U8 = np.float64, np.int64, np.uint64
 
@@ -55,17 +55,17 @@ PLANT_STATE = np.dtype([
     ("lp_prev", F8), ("lp1", F8), ("lp2", F8), ("lp3", F8),  # Euler + 3rd-order low-pass
 ], align=True)
 
-LINK_DIR = np.dtype([  # one direction of the channel (core.channel.transfer)
+LINK_DIR = np.dtype([  # one direction of the channel (core.physics.channel.transfer)
     ("sent", I8),          # packets sent: the number of the next one
     ("next", I8),          # the oldest packet not yet delivered (or dropped)
     ("rx_x", F8), ("rx_v", F8), ("rx_f", F8), ("rx_aux", F8), ("rx_e", F8),  # held: newest delivered
-    ("ring", F8, (N_SLOTS, N_COLS)),  # packets in flight, columns core.channel.COLUMNS
+    ("ring", F8, (N_SLOTS, N_COLS)),  # packets in flight, columns core.physics.channel.COLUMNS
     ("arrival", I8, (N_SLOTS,)),      # their arrival period; -1 - arrival if lost
 ], align=True)
 
 LINK = np.dtype([
     ("rng", U8),           # splitmix64 state of the jitter and loss draws
-    ("e_in_m", F8), ("e_out_m", F8),  # energy into / out of the master port [J] (core.passivity)
+    ("e_in_m", F8), ("e_out_m", F8),  # energy into / out of the master port [J] (core.physics.passivity)
     ("e_in_s", F8), ("e_out_s", F8),  # same at the slave port
     ("po_m", F8), ("po_s", F8),       # passivity observers W_m, W_s [J]
     ("e_pc_m", F8), ("e_pc_s", F8),   # energy each side's passivity controller dissipated [J]
@@ -88,7 +88,7 @@ STATE = np.dtype([
     ("target", F8),        # hand target after the hand's lag [m]
     ("hammer_t0", F8),     # start of the hammering script [s]
     ("nail_depth", F8),    # [m]
-    ("fault", I8),         # divergence-guard code (core.guard.FAULTS), 0: none
+    ("fault", I8),         # divergence-guard code (core.physics.guard.FAULTS), 0: none
     ("fault_step", I8),
     ("link", LINK),        # the channel, last: the hot fields above share cache lines
 ], align=True)
@@ -111,7 +111,7 @@ CHANNEL_DOC: dict[str, str] = {
     "target": "operator hand target, after the hand's lag [m]",
     "u_m": "master motor force command k_n i_ref after saturation [N]",
     "u_s": "slave motor force command k_n i_ref after saturation [N]",
-    "channel_energy": "the lower of the two passivity observers min(W_m, W_s) (core.passivity): "
+    "channel_energy": "the lower of the two passivity observers min(W_m, W_s) (core.physics.passivity): "
                       "< 0, the teleoperator has given out at that port more than the other took in [J]",
 }
 CHANNELS: tuple[str, ...] = tuple(CHANNEL_DOC)
@@ -119,7 +119,7 @@ SAMPLE = np.dtype([(c, F8) for c in CHANNELS], align=True)
 N_CHANNELS = len(CHANNELS)
 
 DERIVED = np.dtype([
-    ("sigma1", F8), ("sigma2", F8), ("sigma3", F8),  # eqs. (32)-(33), scaled (core.controller)
+    ("sigma1", F8), ("sigma2", F8), ("sigma3", F8),  # eqs. (32)-(33), scaled (core.physics.controller)
     ("sigma3_s", F8),      # the slave's force gain: sigma3 times position_scale*force_scale
     ("w2", F8),            # force D gain in use: 0 in P force control (one code path)
     ("dt", F8),            # physics sub-step [s]
@@ -127,8 +127,8 @@ DERIVED = np.dtype([
     ("a_dis", F8), ("a_reac", F8),  # 1 - exp(-g T) of the DOB and RFOB
     ("a_lp", F8),          # pole of the Euler baseline's low-pass stages
     ("a_target", F8),      # 1 - exp(-T / tau) of the hand's lag
-    ("environment", I8),   # index in core.environments.ENVIRONMENTS
-    ("operator", I8),      # index in core.operators.OPERATORS
+    ("environment", I8),   # index in core.physics.environments.ENVIRONMENTS
+    ("operator", I8),      # index in core.physics.operators.OPERATORS
     ("delay_steps", I8), ("jitter_steps", I8),  # the channel's D and J_max [control periods]
     ("ideal", I8),         # 1: no delay, jitter or loss (the packet is handed over directly)
     ("direct", I8),        # 1: ideal and unscaled: each side reads the other's signals as they are

@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .environments import ENVIRONMENTS
-from .operators import OPERATORS
+from .physics.environments import ENVIRONMENTS
+from .physics.operators import OPERATORS
 
 
 @dataclass(frozen=True)
@@ -27,7 +27,7 @@ class Scenario:
     """environment, operator: names from core.ENVIRONMENTS / core.OPERATORS.
     x_m0, x_s0: initial positions [m]. events: (time [s], hand target [m]) steps that
     every Simulation.step applies at their control step after a reset (one event driver,
-    core.kernel.advance_scripted, for core.simulate, core.sweep and the live app; the
+    core.physics.kernel.advance_scripted, for core.simulate, core.sweep and the live app; the
     mouse sets the same target through Simulation.set_operator_target)."""
 
     name: str

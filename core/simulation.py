@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .channel import prepare_link
-from .guard import FAULTS
-from .kernel import advance_scripted
-from .operators import OPERATORS
 from .params import FORCE_CONTROL_MODES, SimParams
-from .plant import encoder
+from .physics.channel import prepare_link
+from .physics.guard import FAULTS
+from .physics.kernel import advance_scripted
+from .physics.operators import OPERATORS
+from .physics.plant import encoder
 from .records import CHANNEL_DOC, CHANNELS, N_CHANNELS, new_samples, new_state, pack
 from .scenarios import Scenario, get_scenario
 
@@ -190,7 +190,7 @@ class Simulation:
 
     @property
     def fault(self) -> str:
-        """The divergence guard's report ("" if none), see core.guard.FAULTS."""
+        """The divergence guard's report ("" if none), see core.physics.guard.FAULTS."""
         return FAULTS[int(self._fault[0])]
 
     @property
@@ -320,7 +320,7 @@ class Simulation:
         r.x, r.v, r.v_est = m.x, m.v, m.v_est
         r.u = r.f_dis = r.f = 0.0
         r.x_enc = encoder(r.x, p.robot.encoder_m)
-        # f_hat = z - g m_n v (core.observers): z = g m_n v makes both estimates zero
+        # f_hat = z - g m_n v (core.physics.observers): z = g m_n v makes both estimates zero
         r.z_dob = p.observers.g_dis_radps * p.robot.mass_n_kg * r.v_est
         r.z_rfob = p.observers.g_reac_radps * p.robot.mass_n_kg * r.v_est
 

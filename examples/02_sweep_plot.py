@@ -18,7 +18,7 @@ import core  # noqa: E402
 QUICK = bool(os.environ.get("YANKSIM_EXAMPLE_QUICK"))
 out_dir = sys.argv[1] if len(sys.argv) > 1 else tempfile.mkdtemp(prefix="yanksim-")
 
-stiffness = core.designs.log_range(1e3, 1e6, 4 if QUICK else 13)
+stiffness = core.studies.designs.log_range(1e3, 1e6, 4 if QUICK else 13)
 ds = core.study("wall", {"w2": [0.0, 5.0, 20.0], "wall_stiffness_Npm": stiffness},
                 metrics=("settling",), duration=0.8 if QUICK else 2.0)
 

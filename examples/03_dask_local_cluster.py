@@ -13,9 +13,9 @@ import core
 QUICK = bool(os.environ.get("YANKSIM_EXAMPLE_QUICK"))
 
 if __name__ == "__main__":  # worker processes import this file: start the cluster only here
-    design = core.designs.grid(force_control=["P", "PD"]) * core.designs.lhs(
-        {"wall_stiffness_Npm": core.designs.Range(1e3, 1e6, log=True),
-         "filter_scale": core.designs.Range(1.0, 10.0)}, 4 if QUICK else 50, seed=1)
+    design = core.studies.designs.grid(force_control=["P", "PD"]) * core.studies.designs.lhs(
+        {"wall_stiffness_Npm": core.studies.designs.Range(1e3, 1e6, log=True),
+         "filter_scale": core.studies.designs.Range(1.0, 10.0)}, 4 if QUICK else 50, seed=1)
     kw = {"metrics": ("settling", "peak_force"), "duration": 0.5 if QUICK else 2.0}
     cluster = LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None)
     with cluster, Client(cluster) as client:

@@ -9,7 +9,7 @@ compiles the kernel).
 import numpy as np
 
 import core
-from core.transparency import transparency
+from core.analysis.transparency import transparency
 
 params = core.SimParams().replace(wall_stiffness_Npm=1e4, wall_damping_Nspm=20.0)
 freqs = [1.0, 50.0]

@@ -1,4 +1,4 @@
-// yanksim's additions to viser's client page. app.viewer serves viser's own index.html on
+// yanksim's additions to viser's client page. app.gui.viewer serves viser's own index.html on
 // the viewer's port with this file inlined at the end of <head>; nothing else changes.
 (() => {
   "use strict";

@@ -1,6 +1,6 @@
 """Fixtures: a real `yanksim serve` process on free ports, and headless Chromium.
 
-Launching lives in :mod:`app.launch`, which the measuring scripts in ``tools/`` use too.
+Launching lives in :mod:`tools.launch`, which the measuring scripts in ``tools/`` use too.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from app.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server
+from tools.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server
 
 ARTIFACTS = ROOT / "tests" / "artifacts"
 __all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PROJECT_JS", "Served", "free_port", "open_page",
@@ -80,7 +80,7 @@ def reproduction(tmp_path_factory):
     results.md). Every test of a reproduce section reads this one run."""
     import json
 
-    from app import reproduce
+    from app.reports import reproduce
 
     out = tmp_path_factory.mktemp("repro")
     assert reproduce.run(out=str(out), readme=None) == 0

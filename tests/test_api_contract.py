@@ -14,12 +14,14 @@ import httpx
 import pytest
 
 import core
-from app.api import State
-from app.launch import ROOT
-from app.pair import OPERATOR_KINDS
+from app.live.pair import OPERATOR_KINDS
+from app.web.api import State
+from tools.launch import ROOT
 
-APP_MODULES = ["app.api", "app.commands", "app.connections", "app.downloads", "app.hosts", "app.launch",
-               "app.pacer", "app.pair", "app.runner", "app.server", "app.stats"]
+APP_MODULES = ["app.web.api", "app.live.commands", "app.web.connections", "app.gui.downloads",
+               "app.web.hosts",
+               "tools.launch",
+               "app.live.pacer", "app.live.pair", "app.live.runner", "app.server", "app.live.stats"]
 
 
 def test_state_model_is_core_channel_list_plus_the_run_status():

@@ -1,14 +1,14 @@
-"""Bilateral architectures (core.architectures), scaling, and the delay analysis of their
-contact loops (core.delay_analysis) against the nonlinear simulation."""
+"""Bilateral architectures (core.physics.architectures), scaling, and the delay analysis of their
+contact loops (core.analysis.delay_analysis) against the nonlinear simulation."""
 
 import numpy as np
 import pytest
 
 import core
-from core import delay_analysis as DA
-from core.controller import desired_accelerations, scaled_sigmas
-from core.linearize import equilibrium, jacobian
-from core.operators import SOFT_HAND  # the hand these were built on
+from core.analysis import delay_analysis as DA
+from core.analysis.linearize import equilibrium, jacobian
+from core.physics.controller import desired_accelerations, scaled_sigmas
+from core.physics.operators import SOFT_HAND  # the hand these were built on
 
 TAIL = 10_000  # the last second at 10 kHz
 
@@ -99,7 +99,7 @@ def test_four_channel_hides_the_devices_mass_the_others_do_not():
 
 @pytest.mark.parametrize("scale", [1.0, 2.0])
 def test_four_channel_holds_the_steel_wall_without_delay(scale):
-    """The local force feedback split (core.architectures) counts each force once in the
+    """The local force feedback split (core.physics.architectures) counts each force once in the
     devices' common motion; Lawrence's plain C_2 = C_3 = 1 rings against the wall when
     position and force are scaled by 2."""
     r = core.simulate("wall", duration=3.0, architecture="four-channel", position_scale=scale,
@@ -110,7 +110,7 @@ def test_four_channel_holds_the_steel_wall_without_delay(scale):
 
 def test_broken_loop_closed_without_delay_is_the_kernels_own_jacobian():
     """Closing the broken channel with r = s (A + B C, D = 0) must give the modes of the
-    delay-free kernel linearised directly (core.linearize)."""
+    delay-free kernel linearised directly (core.analysis.linearize)."""
     p = core.SimParams().replace(**SOFT_HAND)
     loop = DA.broken_loop(p, "spring")
     assert loop.converged and np.all(loop.D == 0.0)
@@ -120,7 +120,7 @@ def test_broken_loop_closed_without_delay_is_the_kernels_own_jacobian():
     eq = equilibrium(sim.S, sim.P)
     assert eq.converged
     J, idx = jacobian(eq.state, sim.P)
-    assert loop.fields == core.linearize.memory_fields(sim.P)  # the same states, in order
+    assert loop.fields == core.analysis.linearize.memory_fields(sim.P)  # the same states, in order
     # entry by entry, relative to each column's scale (central differences agree to ~1e-8)
     assert np.max(np.abs(closed - J) / (np.abs(J).max(axis=0) + 1e-12)) < 1e-5
     # and the delay shows: with one period each way the loop is another one

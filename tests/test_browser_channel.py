@@ -1,4 +1,4 @@
-"""The Channel folder (app.panel_channel) in the real page: its controls reach the
+"""The Channel folder (app.gui.sections.channel) in the real page: its controls reach the
 simulation through the one command path, and the API's changes show in them."""
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from core.operators import SOFT_HAND
+from core.physics.operators import SOFT_HAND
 from tests import conftest
 
 STUBS = """

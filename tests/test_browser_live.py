@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import core
-from app import experiments
+from app.gui import experiments
 from tests import conftest
 from tests.conftest import PROJECT_JS, open_page
 

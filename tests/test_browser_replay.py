@@ -1,5 +1,5 @@
 """The Replay folder in the real page: one click replays the last 10 s of the hand input
-through the other mode and shows both runs' figures (app.panel_replay)."""
+through the other mode and shows both runs' figures (app.gui.sections.replay)."""
 
 from __future__ import annotations
 

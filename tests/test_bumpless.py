@@ -1,4 +1,4 @@
-"""Live parameter changes (core.Simulation.set_params, core.channel.prepare_link): one that
+"""Live parameter changes (core.Simulation.set_params, core.physics.channel.prepare_link): one that
 changes nothing leaves the whole state record bit-identical, in every architecture and
 passivity mode; a real one moves nothing but what the new value itself implies (issue 20,
 item 4)."""
@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 import core
-from core.operators import SOFT_HAND
+from core.physics.operators import SOFT_HAND
 
 DRAG = 4000  # 0.4 s of the drag scenario: the hand target steps +20 mm at 0.1 s
 EVERY = 10  # a no-op set_params every millisecond
 
 CASES = [(arch, pas, delay, scale) for arch in core.ARCHITECTURES for pas in ("off", "tdpa")
          for delay in (0.0, 0.005) for scale in (1.0, 1.5)
-         if pas == "off" or arch in core.architectures.TDPA_ARCHITECTURES]
+         if pas == "off" or arch in core.physics.architectures.TDPA_ARCHITECTURES]
 CASES += [("position-position", "wave", delay, 1.0) for delay in (0.0, 0.005)]
 
 

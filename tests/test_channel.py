@@ -1,4 +1,4 @@
-"""The communication channel (core.channel) inside the fused kernel."""
+"""The communication channel (core.physics.channel) inside the fused kernel."""
 
 import hashlib
 import sys
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import core
-from core.channel import CAPACITY_STEPS, transfer
-from core.delay_analysis import velocity_lag
-from core.operators import SOFT_HAND  # the hand these were built on
+from core.analysis.delay_analysis import velocity_lag
+from core.physics.channel import CAPACITY_STEPS, transfer
+from core.physics.operators import SOFT_HAND  # the hand these were built on
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "tools"))
@@ -40,7 +40,7 @@ def _run_channel(delay, jitter, loss, seed=0, n=4000):
     holds after each period (the number of the newest packet delivered, -1 before any)."""
     S = core.records.new_state()
     lk = S[0].link
-    lk.rng = core.channel.seed_state(seed)
+    lk.rng = core.physics.channel.seed_state(seed)
     lk.m2s.rx_x = -1.0
     held = np.empty(n)
     for k in range(n):

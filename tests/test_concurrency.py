@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from app.pair import MODE_SWITCHES_KEPT
-from app.runner import Runner
+from app.live.pair import MODE_SWITCHES_KEPT
+from app.live.runner import Runner
 
 
 def test_concurrent_commands_while_the_runner_runs():

@@ -1,4 +1,4 @@
-"""core.contact_modes: the wall-at-rest linearisation against the nonlinear kernel, and
+"""core.analysis.contact_modes: the wall-at-rest linearisation against the nonlinear kernel, and
 NaN (never a fallback) where a cell cannot be computed."""
 
 import dataclasses
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from core import contact_modes as cm
-from core import linearize as L
+from core.analysis import contact_modes as cm
+from core.analysis import linearize as L
 
 
 @pytest.fixture(scope="module")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import core
-from core.controller import desired_accelerations, error_roots
+from core.physics.controller import desired_accelerations, error_roots
 
 
 def test_matches_the_matrix_form_of_eq_31_on_random_inputs():

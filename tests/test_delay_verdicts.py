@@ -1,4 +1,4 @@
-"""The nonlinear stability verdicts of core.delay_analysis (issue 20, items 2-3): the
+"""The nonlinear stability verdicts of core.analysis.delay_analysis (issue 20, items 2-3): the
 classifier on synthetic signals, the two rows the old slope-sign classifier got wrong,
 an independent closed loop with explicit delay registers against the linear critical
 delay, and the wave-variable runs taken to steady state."""
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from core import delay_analysis as DA
+from core.analysis import delay_analysis as DA
 
 T = 1e-4
 
@@ -126,7 +126,7 @@ def _v(d, outcome, amp, fr, settled=True, text=None):
 
 
 def test_the_report_names_the_nonlinearity_and_says_what_a_user_sees():
-    from app.report_delay import disagreements, user_sees
+    from app.reports.delay import disagreements, user_sees
 
     sat = {"saturation_s": 0.23, "saturation_m": 0.0, "contact_loss": 0.0, "end_stop": 0.0}
     none = dict.fromkeys(sat, 0.0)

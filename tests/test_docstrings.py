@@ -60,15 +60,15 @@ def test_every_public_function_class_and_method_is_documented(mod):
 
 # The functions that implement an equation of the paper, and the equation they must cite.
 EQUATIONS = {
-    "core.controller.desired_accelerations": ("32", "33"),
-    "core.controller.error_roots": ("27", "28"),
-    "core.filters.abg_step": ("34", "37"),
-    "core.filters.check_alpha_beta_gamma": ("40", "42"),
-    "core.observers.observer_step": None,  # its module states eqs. 5-9
-    "core.observers.estimate_forces": ("9",),
-    "core.plant.acceleration": ("1", "6"),
-    "core.plant.motor_force": ("8",),
-    "core.motion_control.snr": ("43",),
+    "core.physics.controller.desired_accelerations": ("32", "33"),
+    "core.physics.controller.error_roots": ("27", "28"),
+    "core.physics.filters.abg_step": ("34", "37"),
+    "core.physics.filters.check_alpha_beta_gamma": ("40", "42"),
+    "core.physics.observers.observer_step": None,  # its module states eqs. 5-9
+    "core.physics.observers.estimate_forces": ("9",),
+    "core.physics.plant.acceleration": ("1", "6"),
+    "core.physics.plant.motor_force": ("8",),
+    "core.paper.motion_control.snr": ("43",),
 }
 
 

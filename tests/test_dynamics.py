@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import core
-from core.controller import error_roots
-from core.linearize import fit_damped_sine, fit_real_modes
+from core.analysis.linearize import fit_damped_sine, fit_real_modes
+from core.physics.controller import error_roots
 
 
 @pytest.mark.parametrize("mode", ["P", "PD"])
@@ -13,7 +13,7 @@ def test_position_error_decays_with_the_roots_of_eq_27(mode):
     # e_p'' = a_m - a_s = -(w1 e_p' + y1 e_p): the force terms cancel, exactly with ideal
     # observers; theirs lag, so the default's stiff hand (1000 N/m) shifts the fast root
     # by 7 % (PD) to 13 % (P), the soft hand by about 4 %.
-    r = core.simulate("free", mode, duration=0.3, x_m0=0.01, x_s0=0.0, **core.operators.SOFT_HAND)
+    r = core.simulate("free", mode, duration=0.3, x_m0=0.01, x_s0=0.0, **core.physics.operators.SOFT_HAND)
     slow, fast = fit_real_modes(r.t, r.x_m - r.x_s).rates
     r1, r2 = error_roots(3000.0, 200.0)
     assert slow == pytest.approx(r1, rel=0.03)
@@ -22,7 +22,7 @@ def test_position_error_decays_with_the_roots_of_eq_27(mode):
 
 SPRINGS = core.Scenario("springs", "spring", "hand", x_m0=0.04, x_s0=0.04)
 # Both environments springs matching the design: hand 200 N/m = k_em, spring 100 N/m = k_es
-SPRING_KW = dict(core.operators.SOFT_HAND, hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
+SPRING_KW = dict(core.physics.operators.SOFT_HAND, hand_damping_Nspm=0.0, spring_stiffness_Npm=100.0)
 
 
 def test_p_force_error_oscillates_undamped_as_eq_28_with_w2_zero():
@@ -96,7 +96,7 @@ def test_nail_depth_never_decreases_and_stops_when_home():
 
 
 def test_nail_only_moves_under_more_than_its_resistance():
-    from core.environments import nail_contact
+    from core.physics.environments import nail_contact
 
     x_n, k, r0, r1, length = 0.05, 2e5, 20.0, 2000.0, 0.008
     # 10 N on the head (< R0): the nail holds
@@ -129,7 +129,7 @@ def test_the_actuator_saturates_at_its_limit_and_the_plant_feels_only_that():
     # never beyond, and the master accelerates no faster than 1 N (+ the hand) allows; its
     # motor, which gives the free master its 4 kg feel, cannot hold the hand back as hard
     lim = 1.0
-    soft = core.operators.SOFT_HAND  # a hand that a 1 N motor can hold back noticeably
+    soft = core.physics.operators.SOFT_HAND  # a hand that a 1 N motor can hold back noticeably
     r = core.simulate("drag", "PD", duration=0.4, **{"master.force_limit_N": lim}, **soft)
     free = core.simulate("drag", "PD", duration=0.4, **soft)
     assert np.max(np.abs(free.u_m)) > 2 * lim  # unsaturated, the drag needs more than the limit

@@ -1,9 +1,9 @@
-"""core.envelope: the min/max decimator of the charts and the figures."""
+"""core.analysis.envelope: the min/max decimator of the charts and the figures."""
 
 import numpy as np
 import pytest
 
-from core.envelope import minmax_envelope
+from core.analysis.envelope import minmax_envelope
 
 
 def test_a_one_sample_spike_always_survives():
@@ -49,7 +49,7 @@ def test_short_series_pass_through_and_uneven_lengths_drop_the_oldest():
 
 
 def test_the_rolling_envelope_matches_the_one_shot_envelope_of_the_same_samples():
-    from core.envelope import RollingEnvelope
+    from core.analysis.envelope import RollingEnvelope
 
     rng = np.random.default_rng(7)
     n, k, cols = 20_000, 37, 50
@@ -82,7 +82,7 @@ def test_the_rolling_envelope_matches_the_one_shot_envelope_of_the_same_samples(
 
 
 def test_a_rolling_envelope_starts_over_when_a_block_does_not_continue():
-    from core.envelope import RollingEnvelope
+    from core.analysis.envelope import RollingEnvelope
 
     env = RollingEnvelope(1, 10, 5)
     env.add(0, np.arange(100.0), np.arange(100.0)[None, :])
@@ -94,7 +94,7 @@ def test_a_rolling_envelope_starts_over_when_a_block_does_not_continue():
 
 
 def test_an_envelope_over_a_window_keeps_the_window_in_about_the_columns_asked():
-    from core.envelope import RollingEnvelope
+    from core.analysis.envelope import RollingEnvelope
 
     e = RollingEnvelope.over(1, 4.0, 1e-4, 250)  # the live charts at 1x
     assert (e.k, e.columns) == (160, 250) and e.k * e.columns == 40_000

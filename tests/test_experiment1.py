@@ -1,4 +1,4 @@
-"""core.experiment1: the operator models of experiment 1, and figures that do not hinge on
+"""core.paper.experiment1: the operator models of experiment 1, and figures that do not hinge on
 an encoder count edge."""
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import core
-from core import experiment1 as e1
+from core.paper import experiment1 as e1
 
 
 def test_the_robot_force_loop_is_its_closed_form():

@@ -1,4 +1,4 @@
-"""The feel feed (app.feel) from a real runner: impacts found at their onsets with their
+"""The feel feed (app.web.feel) from a real runner: impacts found at their onsets with their
 peak yank, nothing in free motion, the ringing frequency of a known signal, and the
 instant each impact was due on the wall clock."""
 
@@ -7,8 +7,8 @@ import time
 import numpy as np
 import pytest
 
-from app.feel import FeelFeed, hum_frequency
-from app.runner import Runner
+from app.live.runner import Runner
+from app.web.feel import FeelFeed, hum_frequency
 
 
 @pytest.fixture
@@ -63,13 +63,13 @@ def test_hum_frequency_of_a_ringing_contact_and_none_out_of_contact():
 
 def test_a_feel_feed_outlives_the_http_head_deadline_and_the_ninth_is_refused(server):
     """The page's feed must not be closed by the HTTP server's deadline for request heads
-    (app.connections: 5 s; it once was, and the page reconnected every 5 s), and the
+    (app.web.connections: 5 s; it once was, and the page reconnected every 5 s), and the
     number of feeds is capped (each copies samples at FEED_HZ)."""
     from websockets.exceptions import ConnectionClosed
     from websockets.sync.client import connect  # sync: the browser tests' loop may be running
 
-    from app.connections import HEAD_TIMEOUT_S
-    from app.feel import MAX_CLIENTS
+    from app.web.connections import HEAD_TIMEOUT_S
+    from app.web.feel import MAX_CLIENTS
 
     url = server.url.replace("http://", "ws://") + "/ws/feel"
     socks = [connect(url) for _ in range(MAX_CLIENTS)]

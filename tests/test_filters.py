@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.filters import alpha_beta_gamma, check_alpha_beta_gamma, euler_lowpass_derivative
+from core.physics.filters import alpha_beta_gamma, check_alpha_beta_gamma, euler_lowpass_derivative
 
 T = 1e-4
 TABLE_I = (0.5, 0.0005, 0.000002)
@@ -50,7 +50,7 @@ def test_first_step_follows_the_equations():
 
 def test_a_parabola_is_a_fixed_point():
     # Started on the exact state, the residual stays zero: exactness on polynomials.
-    from core.filters import abg_step
+    from core.physics.filters import abg_step
 
     a, v, x = 7.0, -1.0, 0.3
     q, qd, qdd = x, v, a
@@ -81,7 +81,7 @@ def test_non_numbers_are_refused(bad):
 
 def _spectral_radius(alpha, beta, gamma, T=1e-4):
     """Largest pole of the filter, its transition matrix read off the implementation."""
-    from core.filters import abg_step
+    from core.physics.filters import abg_step
 
     cols = [abg_step(*np.eye(3)[j], 0.0, T, alpha, beta, gamma) for j in range(3)]
     return max(abs(np.linalg.eigvals(np.array(cols).T)))

@@ -1,13 +1,13 @@
-"""core.force_loop: eq. (28) with the yank filter in the loop."""
+"""core.analysis.force_loop: eq. (28) with the yank filter in the loop."""
 
 import math
 
 import numpy as np
 import pytest
 
-from core import force_loop as fl
-from core.controller import error_roots
-from core.linearize import abg_rate_gain
+from core.analysis import force_loop as fl
+from core.analysis.linearize import abg_rate_gain
+from core.physics.controller import error_roots
 
 
 def test_an_ideal_differentiator_gives_eq_28_back():

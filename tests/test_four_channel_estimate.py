@@ -1,4 +1,4 @@
-"""The four-channel's acceleration estimate (core.architectures): its cut-off g_a as a
+"""The four-channel's acceleration estimate (core.physics.architectures): its cut-off g_a as a
 parameter (ChannelParams.accel_cutoff_radps) and the transparency limit it sets, Z_t =
 Z_e + m_n (1 + kappa) s^2/(s + g_a) (issue 20, item 5)."""
 
@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import core
-from core.architectures import ACCEL_DAMPING_NSPM
+from core.analysis.transparency import band_edge_hz, four_channel_closed_form, transparency
 from core.params import constraints, parameter_names
-from core.transparency import band_edge_hz, four_channel_closed_form, transparency
+from core.physics.architectures import ACCEL_DAMPING_NSPM
 
 FOUR = core.SimParams().replace(architecture="four-channel")
 F_HZ = np.geomspace(0.5, 60.0, 160)
@@ -70,8 +70,8 @@ def test_band_edge_interpolates_the_crossing_and_says_when_there_is_none():
 
 
 def test_the_transparency_tab_and_the_report_state_the_limit_from_the_data():
-    from app import report_transparency as rt
-    from app.panel_transparency import four_channel_limit_text
+    from app.gui.sections.transparency import four_channel_limit_text
+    from app.reports import transparency as rt
 
     for g in (0.0, 300.0):
         p = FOUR.replace(accel_cutoff_radps=g)

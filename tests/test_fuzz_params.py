@@ -77,7 +77,7 @@ def test_replace_is_valid_or_a_named_value_error(changes):
         if isinstance(v, float):
             assert math.isfinite(v), k
     f = p.filter
-    core.filters.check_alpha_beta_gamma(f.alpha, f.beta, f.gamma)
+    core.physics.filters.check_alpha_beta_gamma(f.alpha, f.beta, f.gamma)
 
 
 @settings(max_examples=25, deadline=None)
@@ -94,5 +94,5 @@ def test_any_valid_gains_give_a_finite_run(y1, w1, y2, w2, mode, scenario):
 def test_the_filter_is_finite_on_any_bounded_signal(signal, alpha, fb, fg):
     beta = fb * (4 - 2 * alpha)
     gamma = fg * 4 * alpha * beta / (2 - alpha)
-    q, qd, qdd = core.filters.alpha_beta_gamma(signal, 1e-4, alpha, beta, gamma)
+    q, qd, qdd = core.physics.filters.alpha_beta_gamma(signal, 1e-4, alpha, beta, gamma)
     assert np.all(np.isfinite(q)) and np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))

@@ -1,4 +1,4 @@
-"""core.linearize against closed forms, and its reports when it cannot do its job."""
+"""core.analysis.linearize against closed forms, and its reports when it cannot do its job."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import core
-from core import linearize as L
-from core.controller import error_roots
+from core.analysis import linearize as L
+from core.physics.controller import error_roots
 from core.records import STATE, flat_index
 
 T = 1e-4
@@ -75,7 +75,7 @@ def test_jacobian_of_the_kernel_holds_the_closed_form_blocks():
 
 
 def test_input_and_output_jacobians_are_the_closed_forms():
-    from core import contact_modes as cm
+    from core.analysis import contact_modes as cm
 
     p, sc = cm.rest_setup("PD", 1e5)
     sim = core.Simulation(p, sc, buffer=1)

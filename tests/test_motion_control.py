@@ -1,11 +1,11 @@
-"""core.motion_control: Fig. 2's loop, the true yank (eq. 12) and the SNR of eq. (43)."""
+"""core.paper.motion_control: Fig. 2's loop, the true yank (eq. 12) and the SNR of eq. (43)."""
 
 import math
 
 import numpy as np
 import pytest
 
-from core import motion_control as mc
+from core.paper import motion_control as mc
 
 T = 1e-4
 

@@ -1,4 +1,4 @@
-"""core.operators: the hand, the hammering script, the force source and the operator robot."""
+"""core.physics.operators: the hand, the hammering script, the force source and the operator robot."""
 
 import math
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import core
-from core.linearize import fit_damped_sine
-from core.operators import hammer_target, hand_force
+from core.analysis.linearize import fit_damped_sine
+from core.physics.operators import hammer_target, hand_force
 
 
 def test_the_hand_is_a_spring_damper_limited_to_its_force():

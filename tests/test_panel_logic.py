@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import core
-from app import charts, experiments, inputs, panel, scene
-from core import experiment1 as e1
-from core import strikes
+from app.gui import charts, experiments, inputs, panel, scene
+from core.analysis import strikes
+from core.paper import experiment1 as e1
 
 
 @pytest.mark.parametrize("text,value", [("1e4", 1e4), ("2.5E-3", 2.5e-3), ("-0.5", -0.5), (" 3000 ", 3000.0),
@@ -164,7 +164,7 @@ def test_every_experiment_verdict_is_formatted_from_results_json(tmp_path):
 def test_the_window_experiment_sets_up_the_soft_link_near_the_robots_limit_and_says_what_it_shows():
     # issue 20 item 6: a guided experiment of its own, set up in-process through the same
     # command path the panel's button uses
-    from app.runner import Runner
+    from app.live.runner import Runner
 
     preset = next(p for p in experiments.PRESETS if p.title.startswith("Experiment 1's window"))
     runner = Runner(clock=lambda: 100.0)  # not started: commands apply on this thread
@@ -238,7 +238,7 @@ def test_the_hammering_hand_drives_the_nail_home_in_several_but_at_most_ten_mous
     assert 3 <= k <= 10, (k, depth)
     k, depth, gains = strikes_home({}, peak_m=0.1, updates=6)  # 100 mm in 0.3 s: a fast one
     assert k >= 3 and max(gains) < 0.6 * core.SimParams().environment.nail_length_m, (k, gains)
-    k0, depth0, _ = strikes_home(core.operators.SOFT_HAND, most=10)
+    k0, depth0, _ = strikes_home(core.physics.operators.SOFT_HAND, most=10)
     assert k0 > 10 and depth0 < 5e-3, (k0, depth0)
 
 
@@ -246,7 +246,7 @@ def test_the_status_says_when_a_motor_sits_at_its_force_limit():
     """The default hand pressing the spring scenario's 20 mm asks more than the 10 N
     motors give: the status names both; the soft hand's 3 N press names neither."""
     notes = []
-    for kw in ({}, core.operators.SOFT_HAND):
+    for kw in ({}, core.physics.operators.SOFT_HAND):
         sim = core.Simulation(core.SimParams().replace(**kw), "spring")
         sim.step(20_000)
         notes.append(panel.saturation_note(sim.state, sim.params))
@@ -264,7 +264,7 @@ def test_the_export_reads_main_and_twin_at_the_same_steps_while_the_runner_runs(
     runner runs in real time: twin_t == t in every row the twin has, and pandas reads the
     file with comment="#" as its first line says. (Copying the main run and the twin in
     two separate copies shifted the twin by the runner's progress between them.)"""
-    from app.runner import Runner
+    from app.live.runner import Runner
 
     r = Runner(scenario="wall")
     r.start()
@@ -319,7 +319,7 @@ def test_the_scoreboard_keeps_every_strike_per_mode_never_prints_nan_and_says_wh
     """Issue 23 items 4, 6, 9: every strike is kept per mode (a small bounce does not hide
     the strikes before it), no cell reads "nan", the settling row carries the one name the
     verdicts use, and one plain line says which mode settled faster and struck softer."""
-    from app import impact
+    from app.gui import impact
 
     pd = [_score(120.0, 0.08), _score(118.0, math.nan), _score(3.0, 0.01, 0.0)]  # the last: a bounce
     p = [_score(200.0, 0.15), _score(190.0, 0.12), _score(4.0, 0.02, 0.0)]
@@ -358,7 +358,7 @@ def test_the_twin_impact_curve_is_not_drawn_where_the_twin_has_no_samples_and_a_
     contact lost that never was). A restart blanks the chart, the title and the board."""
     import contextlib
 
-    from app import impact
+    from app.gui import impact
 
     T, now = 1e-4, 1.16
     t = np.arange(0.0, now + T / 2, T)

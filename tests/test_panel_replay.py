@@ -1,4 +1,4 @@
-"""The Replay folder's comparison (app.panel_replay.compare) from a live runner: the
+"""The Replay folder's comparison (app.gui.sections.replay.compare) from a live runner: the
 replay over the same steps in the same mode is the live run itself; in the other mode
 the same hand gives another force."""
 
@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import core
-from app.panel_replay import CHANNELS, compare
-from app.runner import Runner
+from app.gui.sections.replay import CHANNELS, compare
+from app.live.runner import Runner
 
 
 @pytest.fixture(scope="module")

@@ -1,10 +1,10 @@
-"""Passivity across the delayed channel (core.passivity): the observers, TDPA, wave variables."""
+"""Passivity across the delayed channel (core.physics.passivity): the observers, TDPA, wave variables."""
 
 import numpy as np
 import pytest
 
 import core
-from core.operators import SOFT_HAND  # the hand these were built on
+from core.physics.operators import SOFT_HAND  # the hand these were built on
 
 T = 1e-4
 
@@ -24,11 +24,11 @@ def run_chunks(p, scenario, seconds, chunk=100):
 
 def _observers_from_samples(r, p, delay_steps):
     """min(W_m, W_s) recomputed from a run's samples (passivity off, so the recorded motor
-    commands are the ones the observer saw), written from core.passivity's equations:
+    commands are the ones the observer saw), written from core.physics.passivity's equations:
     P = -(u - b_n v - F_c,n tanh(v / 1 mm/s) + m_n g) v at each motor, split into E_in and
     E_out in runs gathered to the quantum, E_in received D + 1 periods late (what a side
     sends or hands over in period k is its energy counted up to period k - 1)."""
-    from core.passivity import ENERGY_QUANTUM_J as q
+    from core.physics.passivity import ENERGY_QUANTUM_J as q
 
     def books(u, v, dev):
         ein, eout, pend = np.zeros(len(u)), np.zeros(len(u)), np.zeros(len(u))
@@ -56,7 +56,7 @@ def _observers_from_samples(r, p, delay_steps):
 @pytest.mark.parametrize("delay_s", [0.0, 0.02])
 def test_the_observers_integrate_each_motors_power_as_the_equations_say(delay_s):
     """Recomputed from the samples, independently, the recorded channel_energy is the
-    energy-reference observer of core.passivity, sample for sample."""
+    energy-reference observer of core.physics.passivity, sample for sample."""
     p = core.SimParams().replace(delay_s=delay_s)
     r = core.simulate("wall", duration=1.5, params=p)
     w = _observers_from_samples(r, p, int(round(delay_s / T)))
@@ -98,7 +98,7 @@ def test_tdpa_dissipates_the_delays_energy_without_holding_the_wall_contact(limi
     assert np.std(tdpa.f_s[-10_000:]) < 0.1 * np.std(plain.f_s[-10_000:])
 
 
-@pytest.mark.parametrize("arch", core.architectures.TDPA_ARCHITECTURES)
+@pytest.mark.parametrize("arch", core.physics.architectures.TDPA_ARCHITECTURES)
 @pytest.mark.parametrize("scenario", ["spring", "drag"])
 def test_tdpa_leaves_the_hand_pressed_spring_and_the_drag_where_they_would_settle(arch, scenario):
     """Every architecture TDPA applies to, 20 ms each way, the soft hand: the observers
@@ -119,11 +119,11 @@ def test_tdpa_is_refused_for_force_position_with_the_reason():
 
 
 def test_the_passivity_controller_is_a_damper_that_takes_out_exactly_the_deficit():
-    """core.passivity.damper (Hannaford and Ryu 2002, eqs. 11-13): nothing while the observer
+    """core.physics.passivity.damper (Hannaford and Ryu 2002, eqs. 11-13): nothing while the observer
     is non-negative or the device is at rest; otherwise u' = u - alpha v with
     alpha = -W / (T v^2), crediting T alpha v^2 = -W; clipped at the actuator's limit it
     credits only what the clipped force took out."""
-    from core.passivity import damper
+    from core.physics.passivity import damper
 
     assert damper(3.0, 0.01, 0.0, T, 10.0) == (3.0, 0.0)
     assert damper(3.0, 0.0, -1e-3, T, 10.0) == (3.0, 0.0)  # at rest: never forced
@@ -145,7 +145,8 @@ def test_tdpa_switched_on_live_starts_from_zero_energy():
     sim.set_params(passivity="tdpa")
     lk = sim.record.link
     assert lk.e_in_m == lk.e_out_m == lk.e_in_s == lk.e_out_s == lk.e_pc_m == lk.e_pc_s == 0.0
-    assert not np.any(lk.m2s.ring[:, core.channel.E]) and not np.any(lk.s2m.ring[:, core.channel.E])
+    E = core.physics.channel.E
+    assert not np.any(lk.m2s.ring[:, E]) and not np.any(lk.s2m.ring[:, E])
     assert sim.step(10_000).channel_energy.min() >= -1e-12
 
 
@@ -223,7 +224,7 @@ def test_tdpa_switched_on_live_quiets_the_ringing_wall_for_good():
     assert max(ripple) < 0.3 * ringing and np.mean(ripple) < 0.2 * ringing
 
 
-@pytest.mark.parametrize("arch,scenario", [(a, s) for a in core.architectures.TDPA_ARCHITECTURES
+@pytest.mark.parametrize("arch,scenario", [(a, s) for a in core.physics.architectures.TDPA_ARCHITECTURES
                                            for s in ("spring", "wall")])
 def test_tdpa_observers_stay_within_tolerance_at_100_ms(arch, scenario):
     """Every architecture TDPA applies to, at 100 ms each way: no fault, and the observers

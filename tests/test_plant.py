@@ -1,4 +1,4 @@
-"""core.plant: eq. (1)'s motor, its friction, end stops, encoder and velocity estimate."""
+"""core.physics.plant: eq. (1)'s motor, its friction, end stops, encoder and velocity estimate."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import core
-from core.plant import (
+from core.physics.plant import (
     COULOMB_V_EPS,
     acceleration,
     encoder,

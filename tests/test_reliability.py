@@ -19,9 +19,9 @@ from websockets.exceptions import ConnectionClosed
 from websockets.sync.client import connect
 
 import core
-from app import cli
-from app.launch import free_port, start_server
-from core.replay import MAX_PARAM_SETS, InputRecorder
+from app.cli import main as cli
+from core.input_log import MAX_PARAM_SETS, InputRecorder
+from tools.launch import free_port, start_server
 
 JSON = {"content-type": "application/json"}
 
@@ -85,7 +85,7 @@ def test_1_a_binary_frame_is_refused_with_a_close_code_and_a_huge_integer_with_a
 
 
 def test_1_the_feed_runs_at_its_nominal_rate(server):
-    from app.feel import FEED_HZ
+    from app.web.feel import FEED_HZ
 
     with connect(feel_url(server)) as ws:
         ws.recv(timeout=5)
@@ -98,7 +98,7 @@ def test_1_the_feed_runs_at_its_nominal_rate(server):
 
 
 def test_1_never_reading_feel_clients_do_not_lock_the_page_out():
-    from app.feel import FEEL_PING_S, MAX_CLIENTS
+    from app.web.feel import FEEL_PING_S, MAX_CLIENTS
 
     srv = start_server("--scenario", "free")
     stuck = []
@@ -198,7 +198,7 @@ def test_3_replay_refuses_what_is_beyond_its_limits_before_any_work(tmp_path):
     import subprocess
     import sys
 
-    from core.replay import MAX_REPLAY_INPUTS, MAX_REPLAY_STEPS
+    from core.input_log import MAX_REPLAY_INPUTS, MAX_REPLAY_STEPS
 
     d = _log()
     cases = {"end": {**d, "end_step": d["start_step"] + MAX_REPLAY_STEPS + 1},
@@ -243,8 +243,8 @@ def test_4_a_refused_target_leaves_the_operator_as_it_was(server):
 def test_5_channel_sliders_and_checkboxes_take_only_what_their_rules_allow():
     import viser
 
-    from app.panel import Panel
-    from app.runner import Runner
+    from app.gui.panel import Panel
+    from app.live.runner import Runner
     from tools import viser_wire
 
     port = free_port()
@@ -299,7 +299,7 @@ def test_5_channel_sliders_and_checkboxes_take_only_what_their_rules_allow():
 
 # -- 6: the PATCH trial-run ------------------------------------------------------------------
 def test_6_the_divergence_probe_runs_off_the_runner_thread(monkeypatch):
-    from app.runner import Runner
+    from app.live.runner import Runner
 
     r = Runner(scenario="free")
     r.start()
@@ -326,7 +326,7 @@ def test_6_the_divergence_probe_runs_off_the_runner_thread(monkeypatch):
 
 # -- 7: fault recovery with the twin's settings clashing -------------------------------------------
 def test_7_recovery_restores_the_last_good_set_even_when_the_twin_clashes_with_it():
-    from app.pair import SimPair, TwinSpec
+    from app.live.pair import SimPair, TwinSpec
 
     pair = SimPair(core.SimParams(), "free")
     for _ in range(6):
@@ -387,7 +387,7 @@ def test_9_study_sizes_and_output_paths_are_checked_before_any_work(args, says):
 
 
 def test_9_the_memory_check_counts_threads_runs_and_traces():
-    from app.sweep_cli import check_memory
+    from app.cli.sweep import check_memory
 
     with pytest.raises(ValueError, match="2 threads x 1 runs x 36000000 steps"):
         check_memory(2, 3600.0, 1e-4, 0, 10, 8, 2, available=8 << 30)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import core
-from core.replay import InputLog, InputRecorder, replay
+from core.input_log import InputLog, InputRecorder, replay
 
 
 def _drive(sim, rec, chunks=60, seed=0):

@@ -1,4 +1,4 @@
-"""The delay section of `yanksim reproduce` (app.report_delay), from the full run."""
+"""The delay section of `yanksim reproduce` (app.reports.delay), from the full run."""
 
 import re
 
@@ -53,7 +53,7 @@ def test_the_reported_results_say_what_the_issue_asks(delay):
 
 
 def test_every_row_where_linear_and_nonlinear_disagree_is_named(delay):
-    from app.report_delay import _disagree
+    from app.reports.delay import _disagree
 
     res, md, _ = delay
     rows = res["critical_delays"]

@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app import report, reproduce
+from app.reports import markdown as report
+from app.reports import reproduce
 
 ROOT = Path(__file__).resolve().parent.parent
 COMMITTED = ROOT / "docs" / "results" / "results.json"
@@ -139,7 +140,7 @@ def test_results_md_is_generated_from_the_committed_results(committed):
 
 
 def test_the_gui_hint_is_generated_from_the_committed_results(committed):
-    from app.panel import WALL
+    from app.gui.panel import WALL
 
     spec = next(s for s in WALL if s.name == "wall_stiffness_Npm")
     assert spec.hint == report.wall_hint(committed) and "PD settles" in spec.hint

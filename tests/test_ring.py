@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from app.ring import Ring
+from app.live.ring import Ring
 
 
 def test_ring_keeps_the_newest_samples_in_order_across_wraps():

@@ -16,11 +16,11 @@ import pytest
 import websockets
 from fastapi.testclient import TestClient
 
-from app.api import MAX_BODY_BYTES, MAX_EXPORTS, create_app
-from app.hosts import HostPolicy
-from app.launch import start_server
-from app.runner import Runner
+from app.live.runner import Runner
+from app.web.api import MAX_BODY_BYTES, MAX_EXPORTS, create_app
+from app.web.hosts import HostPolicy
 from tools import viser_wire
+from tools.launch import start_server
 
 JSON = {"content-type": "application/json"}
 BODY_ENDPOINTS = [("PUT", "/api/run", "speed"), ("PATCH", "/api/params", "y1"),
@@ -131,7 +131,7 @@ def test_7_numbers_are_numbers_booleans_booleans_each_field_once_and_null_refuse
 
 
 def test_7_the_gui_refuses_values_beyond_what_its_controls_show(server):
-    # numbers are text fields committed by their form (app.inputs); the log sliders check
+    # numbers are text fields committed by their form (app.gui.inputs); the log sliders check
     # their range on the server (a client can send any number)
     labels = {"y1, position P [1/s^2]", "wall stiffness = 1.0e5 N/m", "Speed [x real time]"}
     before = everything(server.client)

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import core
-from app.commands import CommandQueue
-from app.pacer import Pacer
-from app.pair import MODE_SWITCHES_KEPT
-from app.runner import Runner
-from app.stats import RateLimitedLog, Stats
+from app.live.commands import CommandQueue
+from app.live.pacer import Pacer
+from app.live.pair import MODE_SWITCHES_KEPT
+from app.live.runner import Runner
+from app.live.stats import RateLimitedLog, Stats
 
 
 class FakeClock:
@@ -206,11 +206,11 @@ def test_recording_holds_the_last_samples_in_order():
 
 
 def test_a_long_recording_is_copied_in_pieces_and_a_restart_midway_keeps_the_newest_part(monkeypatch):
-    import app.runner
+    import app.live.runner
 
     r, clock = make(scenario="wall")
     run_for(r, clock, 3.0)
-    monkeypatch.setattr(app.runner, "COPY_PIECE", 7000)  # 2.5 s: four pieces
+    monkeypatch.setattr(app.live.runner, "COPY_PIECE", 7000)  # 2.5 s: four pieces
     rec = r.samples(2.5)
     assert rec.shape == (len(core.CHANNELS), 25000)
     assert np.allclose(np.diff(rec[0]), 1e-4) and rec[0, -1] == pytest.approx(r.view.t - 1e-4)

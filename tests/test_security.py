@@ -1,7 +1,7 @@
 """Local by default, bounded inputs, no file paths, no CORS."""
 
-from app.api import MAX_BODY_BYTES
 from app.server import host_warning
+from app.web.api import MAX_BODY_BYTES
 
 
 def test_only_other_hosts_warn():
@@ -11,7 +11,7 @@ def test_only_other_hosts_warn():
 
 
 def test_cli_defaults_are_localhost():
-    from app.cli import build_parser
+    from app.cli.main import build_parser
 
     a = build_parser().parse_args(["serve"])
     assert a.host == "127.0.0.1" and a.port == 8000 and a.viser_port == 8080
@@ -48,7 +48,7 @@ def test_recordings_are_bounded(server):
 
 
 def test_host_policy_answers_the_names_it_was_started_for():
-    from app.hosts import HostPolicy
+    from app.web.hosts import HostPolicy
 
     p = HostPolicy("127.0.0.1", ports=(8000, 8080))
     for ok in ("127.0.0.1", "127.0.0.1:8000", "localhost:8080", "LOCALHOST", "[::1]:8000", None):
@@ -61,7 +61,7 @@ def test_host_policy_answers_the_names_it_was_started_for():
 
 
 def test_host_policy_answers_only_pages_of_this_server():
-    from app.hosts import HostPolicy
+    from app.web.hosts import HostPolicy
 
     p = HostPolicy("127.0.0.1", ports=(8000, 8080))
     assert p.origin_ok(None)  # not a browser
@@ -75,7 +75,7 @@ def test_host_policy_answers_only_pages_of_this_server():
 
 
 def test_cli_takes_allowed_hosts_and_connection_limits():
-    from app.cli import build_parser
+    from app.cli.main import build_parser
 
     a = build_parser().parse_args(["serve", "--allow-host", "lab-pc", "--allow-host", "lab-pc.local",
                                    "--max-connections", "64", "--head-timeout", "2"])

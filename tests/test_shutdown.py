@@ -7,8 +7,8 @@ import time
 
 import pytest
 
-from app.launch import start_server
 from tools import viser_wire
+from tools.launch import start_server
 
 
 def port_free(port: int) -> bool:

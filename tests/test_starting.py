@@ -1,4 +1,4 @@
-"""The page a browser gets while `yanksim` is still compiling (app.starting, issue 23 item 8)."""
+"""The page a browser gets while `yanksim` is still compiling (app.web.starting, issue 23 item 8)."""
 
 import json
 import socket
@@ -6,7 +6,7 @@ import threading
 import urllib.error
 import urllib.request
 
-from app.starting import StartingPage
+from app.web.starting import StartingPage
 
 
 def _free_port() -> int:

@@ -10,11 +10,11 @@ import pytest
 import xarray as xr
 
 import core
-from core import designs
-from core.batch import advance_batch, vector_report
-from core.kernel import advance_scripted
+from core.physics.kernel import advance_scripted
 from core.records import new_params, new_samples, new_state
-from core.sweep import METRICS, Metric, StudyInterrupted, load, parameter_unit, run_params, save
+from core.studies import designs
+from core.studies.batch import advance_batch, vector_report
+from core.studies.sweep import METRICS, Metric, StudyInterrupted, load, parameter_unit, run_params, save
 
 UNLIMITED = core.SimParams().replace(**{"master.force_limit_N": 1e9, "slave.force_limit_N": 1e9})
 

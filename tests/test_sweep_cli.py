@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import core
-from core.sweep import load
+from core.studies.sweep import load
 
 
 def yanksim(*args, timeout=120):
@@ -69,7 +69,7 @@ def test_a_latin_hypercube_at_every_grid_cell_with_fixed_parameters(tmp_path):
     ([], "give at least one --grid NAME=... or --sample NAME=lo:hi"),
 ])
 def test_bad_arguments_exit_2_naming_the_value_and_the_rule(args, message, capsys):
-    from app.cli import main
+    from app.cli.main import main
 
     assert main(["sweep", "--duration", "0.1", *args]) == 2  # in-process: main() is what the script runs
     err = capsys.readouterr().err

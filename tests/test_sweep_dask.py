@@ -9,8 +9,8 @@ import pytest
 import xarray as xr
 
 import core
-from core import designs
-from core.sweep import load
+from core.studies import designs
+from core.studies.sweep import load
 
 distributed = pytest.importorskip("distributed")
 

@@ -1,4 +1,4 @@
-"""core.passivity's observer and controller against a textbook two-port TDPA written here
+"""core.physics.passivity's observer and controller against a textbook two-port TDPA written here
 from the published equations alone, on the simplest delayed loop: two point masses, a
 PD coupling whose signals cross a D-period channel each way, a constant force pushing
 the master, a stiff wall under the slave.
@@ -16,7 +16,7 @@ from collections import deque
 import numpy as np
 import pytest
 
-from core.passivity import ENERGY_QUANTUM_J, damper, observer, port_energy
+from core.physics.passivity import ENERGY_QUANTUM_J, damper, observer, port_energy
 
 T = 1e-4
 
@@ -48,7 +48,7 @@ class TextbookSide:
 
 
 class ProductSide:
-    """The same side through core.passivity's njit functions."""
+    """The same side through core.physics.passivity's njit functions."""
 
     def __init__(self):
         self.e_in = self.e_out = self.pending = self.e_pc = 0.0

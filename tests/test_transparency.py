@@ -1,5 +1,5 @@
 """core.transparency: the hybrid matrix and Z_t of the linearised sampled loop, checked
-against the nonlinear simulation (core.impedance_measurement) and closed forms."""
+against the nonlinear simulation (core.analysis.impedance_measurement) and closed forms."""
 
 import importlib
 import math
@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import core
-from core.impedance_measurement import measure
+from core.analysis.impedance_measurement import measure
 from core.params import SimParams
 
-TR = importlib.import_module("core.transparency")  # the module (core.transparency is the function)
+TR = importlib.import_module("core.analysis.transparency")  # the module (core.transparency is the function)
 
 CHECK_DELAY_S = 0.001
 CHECK_WALL = {"wall_stiffness_Npm": 2000.0, "wall_damping_Nspm": 20.0}
@@ -111,7 +111,7 @@ def test_no_equilibrium_is_nan_not_a_number():
 def test_cli_writes_the_plots_and_numbers(tmp_path):
     import json
 
-    from app.cli import main
+    from app.cli.main import main
 
     out = tmp_path / "tr"
     assert main(["transparency", "--architecture", "position-position", "--set", "delay_s=0.002",
@@ -130,7 +130,7 @@ def test_zwidth_linear_critical_delay_matches_the_simulation():
     """One Z-width point: the linear critical delay of the acceleration PD loop on the steel
     wall within a period of the nonlinear simulation's first unstable delay, and a
     force-position point unstable without delay in both."""
-    from core import zwidth
+    from core.analysis import zwidth
 
     c = zwidth.check_points(points=((("acceleration", "PD", 1.0), 1e5), (("force-position", "PD", 1.0), 1e5)))
     a, fp = c
@@ -139,13 +139,13 @@ def test_zwidth_linear_critical_delay_matches_the_simulation():
 
 
 def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers():
-    """results.md's agreement table (app.report_transparency, run by yanksim reproduce):
+    """results.md's agreement table (app.reports.transparency, run by yanksim reproduce):
     every architecture at 0 and 1 ms within 1 dB and 5 degrees at >= 8 frequencies above
     the encoder's resolution, and each row printed from those numbers."""
     import json
     from pathlib import Path
 
-    from app.report_transparency import markdown
+    from app.reports.transparency import markdown
 
     root = Path(__file__).resolve().parent.parent
     R = json.loads((root / "docs" / "results" / "results.json").read_text())["transparency"]
@@ -161,15 +161,15 @@ def test_the_committed_agreement_table_holds_the_tolerance_and_says_its_numbers(
 
 
 def test_root_counts_share_the_circle_and_give_the_numbers_a_fresh_loop_gives():
-    """unstable_roots keeps G on its base circle per loop (core.delay_analysis
+    """unstable_roots keeps G on its base circle per loop (core.analysis.delay_analysis
     BrokenLoop.circle_gain) and mirrors its lower half from the upper: counts at several
     delays of one loop equal those of a loop that never counted before, and the winding
     of det(I - z^-d G) on the whole circle solved point by point; a loop whose matrices
     changed is not served the old G."""
     import dataclasses
 
-    from core import delay_analysis as da
-    from core import zwidth
+    from core.analysis import delay_analysis as da
+    from core.analysis import zwidth
 
     p, sc = zwidth.point_setup(SimParams(), "acceleration", "PD", 1.0, 1e5, 20.0)
     loop = da.broken_loop(p, sc, settle_s=5 * p.T_s)

@@ -1,4 +1,4 @@
-"""The Transparency tab (app.panel_transparency) on a real runner and viser server, in
+"""The Transparency tab (app.gui.sections.transparency) on a real runner and viser server, in
 process: a change of w2 reaches the Bode chart and the atlas marker, computed off the
 runner's thread. (Its response time and the runner's real-time factor meanwhile are
 measured by tools/measure_live_transparency.py, not asserted here.)"""
@@ -13,10 +13,10 @@ import numpy as np
 import pytest
 import viser
 
-from app.launch import free_port
-from app.panel import Panel
-from app.panel_transparency import FREQUENCIES_HZ, environment_for
-from app.runner import Runner
+from app.gui.panel import Panel
+from app.gui.sections.transparency import FREQUENCIES_HZ, environment_for
+from app.live.runner import Runner
+from tools.launch import free_port
 
 
 @pytest.fixture(scope="module")
@@ -53,8 +53,8 @@ def wait_for(pred, timeout=30.0):
 
 
 def test_w2_moves_the_bode_chart_and_the_atlas_marker(live):
-    from core import zwidth
-    from core.transparency import transparency
+    from core.analysis import zwidth
+    from core.analysis.transparency import transparency
 
     runner, panel = live
     tab = panel.transparency
@@ -99,7 +99,7 @@ def test_a_stale_computation_is_abandoned_and_nothing_else_is():
     import os
     import signal
 
-    from app import panel_transparency as pt
+    from app.gui.sections import transparency as pt
 
     class Conn:  # what the block tells the panel at its first end
         sent = []
@@ -127,7 +127,7 @@ def test_the_curve_waits_for_the_marker_and_takes_its_point(live):
     """The curve lane is handed a request only once its marker is back (so the two do not
     share a core while the user waits for the marker), leaves the marker's stiffness out
     and the marker's value fills that point: every stiffness of the curve is there."""
-    from app.panel_transparency import ATLAS_STIFFNESSES
+    from app.gui.sections.transparency import ATLAS_STIFFNESSES
 
     runner, panel = live
     w = panel.transparency.worker
@@ -148,15 +148,15 @@ def test_the_curve_waits_for_the_marker_and_takes_its_point(live):
 
 
 def test_the_marker_is_the_full_critical_delay_and_unverified_is_no_number():
-    """What the marker shows is core.zwidth.critical_delay of the current settings
+    """What the marker shows is core.analysis.zwidth.critical_delay of the current settings
     (architecture, force control, filter, the environment's damping) to the bit; a point
     whose root counts do not confirm it (a 10x faster filter on a 100 N/m wall) is NaN
     and printed "unverified", drawn as no point."""
-    from app.panel_transparency import _shown, critical_at, critical_text
-    from core import zwidth
-    from core.contact_modes import scaled_filter
+    from app.gui.sections.transparency import _shown, critical_at, critical_text
+    from core.analysis import zwidth
+    from core.analysis.contact_modes import scaled_filter
+    from core.analysis.transparency import Environment
     from core.params import SimParams
-    from core.transparency import Environment
 
     base = SimParams()
     for p, env, k in ((base.replace(w2=12.0), Environment("wall", 1e5, 20.0), 1e5),

@@ -23,8 +23,8 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 import httpx  # noqa: E402
 
-from app.launch import start_server  # noqa: E402
 from tools import viser_wire  # noqa: E402
+from tools.launch import start_server  # noqa: E402
 
 JSON = {"content-type": "application/json"}
 BODY_ENDPOINTS = [("PUT", "/api/run", "speed"), ("PATCH", "/api/params", "y1"),

@@ -3,7 +3,7 @@
     python tools/bench_compare.py [--base ffebf5b] [--rounds 5] [--steps 400000]
 
 The base commit's ``core`` is extracted with ``git archive`` into a temporary directory;
-each round runs ``app.bench.kernel_rate`` for every scenario and mode in a child process
+each round runs ``app.reports.bench.kernel_rate`` for every scenario and mode in a child process
 of the base, then of this tree (the order alternates between rounds), so both see the
 same machine load. Prints the best rate of each and their ratio (this tree / base).
 Timing on a shared machine is noisy: read the ratio, not the absolute figures.
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 CHILD = """
 import json, sys, time
 import core
-from core.kernel import advance
+from core.physics.kernel import advance
 steps = int(sys.argv[1])
 out = core.records.new_samples(steps)
 core.simulate("wall", duration=0.001)

@@ -14,7 +14,7 @@ recording the rumble calls. Phases, alternated ``--rounds`` times:
 
 Latency: feel.js's own measure per click, (page clock now + the AudioContext's
 baseLatency + outputLatency) - the wall-clock instant the real-time simulation was due
-at the contact (app.feel). Runner: simulated seconds per wall second, the runner's
+at the contact (app.web.feel). Runner: simulated seconds per wall second, the runner's
 real-time factor, late chunks, and the server's CPU, per phase. The page also records
 each feed message's transit (server clock when sent to page clock when handled), the
 part of the latency the page's own event loop adds; ``--no-scene`` blocks the viser
@@ -31,7 +31,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
 from tools.measure_live import cpu_seconds, finish, write_block  # noqa: E402
 
 PAD = """

@@ -20,7 +20,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
 from tools.measure_live import cpu_seconds, finish  # noqa: E402
 
 

@@ -160,11 +160,11 @@ def measure(rounds: int) -> dict:
     """Run the phases ``rounds`` times (module doc); {"results", "summary"}."""
     import viser
 
-    from app.launch import free_port
-    from app.panel import Panel
-    from app.panel_transparency import ATLAS_STIFFNESSES
-    from app.runner import Runner
+    from app.gui.panel import Panel
+    from app.gui.sections.transparency import ATLAS_STIFFNESSES
+    from app.live.runner import Runner
     from app.server import warm_up
+    from tools.launch import free_port
 
     warm_up()
     server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)

@@ -42,14 +42,14 @@ import numpy as np
 from numba import njit
 import core
 from core import kernel as K
-from core.plant import sense, actuate, acceleration
-from core.observers import estimate_forces
-from core.filters import yank_step, EULER_LP
-from core.controller import desired_accelerations
-from core.environments import environment_force
-from core.operators import operator_force, HAMMER
-from core.guard import plant_fault, NONE
-from core.channel import transfer
+from core.physics.plant import sense, actuate, acceleration
+from core.physics.observers import estimate_forces
+from core.physics.filters import yank_step, EULER_LP
+from core.physics.controller import desired_accelerations
+from core.physics.environments import environment_force
+from core.physics.operators import operator_force, HAMMER
+from core.physics.guard import plant_fault, NONE
+from core.physics.channel import transfer
 from core.records import new_samples
 
 N = int(sys.argv[1])
@@ -268,12 +268,12 @@ from numba import njit
 import core
 from core import kernel as K
 from core.layout import *
-from core.plant import encoder, pseudo_derivative, friction, acceleration
-from core.observers import observer_step
-from core.filters import abg_step, euler_lp_step
-from core.controller import desired_accelerations
-from core.environments import environment_force
-from core.operators import operator_force, hammer_target, HAMMER
+from core.physics.plant import encoder, pseudo_derivative, friction, acceleration
+from core.physics.observers import observer_step
+from core.physics.filters import abg_step, euler_lp_step
+from core.physics.controller import desired_accelerations
+from core.physics.environments import environment_force
+from core.physics.operators import operator_force, hammer_target, HAMMER
 
 N = int(sys.argv[1])
 

@@ -17,7 +17,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from app.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
 
 
 def main() -> int:

@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
-from app.bench import FIRST_RELEASE, first_release_table, versus_first_release  # noqa: E402
+from app.reports.bench import FIRST_RELEASE, first_release_table, versus_first_release  # noqa: E402
 
 
 def main() -> None:

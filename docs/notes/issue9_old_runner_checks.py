@@ -12,7 +12,7 @@ import threading
 
 import numpy as np
 
-from app.runner import Runner
+from app.live.runner import Runner
 
 
 class Clock:

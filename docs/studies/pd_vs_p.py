@@ -15,7 +15,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from core.sweep import load  # noqa: E402
+from core.studies.sweep import load  # noqa: E402
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 FASTER, SLOWER = 0.9, 1.1  # PD/P settling-time ratios called faster / slower

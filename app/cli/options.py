@@ -1,0 +1,47 @@
+"""What several subcommands parse alike: ``--set NAME=VALUE`` pairs and output paths."""
+
+from __future__ import annotations
+
+
+def _parse_value(text: str):
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_sets(items: list[str]) -> dict:
+    """``NAME=VALUE`` pairs to a dict; ValueError names a malformed item."""
+    out = {}
+    for item in items or []:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set {item!r}: must be NAME=VALUE")
+        out[name.strip()] = _parse_value(value.strip())
+    return out
+
+
+def check_out_path(flag: str, path: str, directory: bool = False) -> None:
+    """Refuse an output path that cannot be written, before any work: its folder must
+    exist and be writable (``directory``: the path is a folder, made if missing, so its
+    nearest existing ancestor must be a writable folder) and it must not be a folder
+    (or, for ``directory``, a file)."""
+    import os
+
+    target = os.path.abspath(path)
+    if directory:
+        if os.path.exists(target) and not os.path.isdir(target):
+            raise ValueError(f"{flag} {path!r}: exists and is not a folder")
+        parent = target
+        while not os.path.exists(parent):
+            parent = os.path.dirname(parent)
+    else:
+        if os.path.isdir(target):
+            raise ValueError(f"{flag} {path!r}: is a folder; give a file name")
+        parent = os.path.dirname(target)
+        if not os.path.isdir(parent):
+            raise ValueError(f"{flag} {path!r}: the folder {parent!r} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ValueError(f"{flag} {path!r}: the folder {parent!r} is not writable")
