@@ -32,12 +32,22 @@ def csv_units() -> str:
     return "units: " + "; ".join(f"{c}: {CHANNEL_DOC[c]}" for c in CHANNELS)
 
 
-def samples_csv(data: np.ndarray, comment: str = "") -> str:
-    """Channels x samples (core.records.CHANNELS order) as CSV text with a header line."""
+def samples_csv(data: np.ndarray, comment: str = "", columns=None, tiny: float = 0.0,
+                blank_nan: bool = False) -> str:
+    """Rows of ``data`` (core.records.CHANNELS order, or ``columns``) as CSV text: the
+    ``comment`` lines (each after ``# ``), a header line, then one line a sample with nine
+    significant digits (C formatting: 10 s of samples in about a second). ``tiny``: values
+    with |x| < tiny written as 0 (no 3.5e-46 from a decaying filter); ``blank_nan``: NaN
+    written as an empty cell (padding, never state: the guard keeps the state finite).
+    The one CSV writer of samples (Result.to_csv, the API's recording, the GUI's export)."""
+    if tiny:
+        data = np.where(np.abs(data) < tiny, 0.0, data)
     buf = io.StringIO()
-    header = (f"# {comment}\n" if comment else "") + ",".join(CHANNELS)
+    header = "".join(f"# {line}\n" for line in comment.split("\n")) if comment else ""
+    header += ",".join(CHANNELS if columns is None else columns)
     np.savetxt(buf, data.T, delimiter=",", header=header, comments="", fmt="%.9g")
-    return buf.getvalue()
+    text = buf.getvalue()
+    return text.replace("nan", "") if blank_nan else text
 
 
 @dataclass
@@ -83,8 +93,8 @@ class Result:
     def to_csv(self, path) -> None:
         """Write every channel as CSV: comment lines first (how to read it, the scenario and
         mode, every channel's unit), then a header line and one row a sample."""
-        text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\n# scenario={self.scenario} "
-                                         f"force_control={self.force_control}\n# {csv_units()}")
+        text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\nscenario={self.scenario} "
+                                         f"force_control={self.force_control}\n{csv_units()}")
         with open(path, "w") as f:
             f.write(text)
 

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.gui import experiments
 from app.reports import markdown as report
 from app.reports import reproduce
 
@@ -143,7 +144,7 @@ def test_the_gui_hint_is_generated_from_the_committed_results(committed):
     from app.gui.panel import WALL
 
     spec = next(s for s in WALL if s.name == "wall_stiffness_Npm")
-    assert spec.hint == report.wall_hint(committed) and "PD settles" in spec.hint
+    assert spec.hint == experiments.wall_hint(committed) and "PD settles" in spec.hint
 
 
 def test_the_readme_block_is_rewritten_between_its_markers(tmp_path, committed):

@@ -14,8 +14,8 @@ import pytest
 import viser
 
 from app.gui.panel import Panel
-from app.gui.sections.transparency import FREQUENCIES_HZ, environment_for
 from app.live.runner import Runner
+from app.live.workers import FREQUENCIES_HZ, environment_for
 from tools.launch import free_port
 
 
@@ -99,7 +99,7 @@ def test_a_stale_computation_is_abandoned_and_nothing_else_is():
     import os
     import signal
 
-    from app.gui.sections import transparency as pt
+    from app.live import workers as pt
 
     class Conn:  # what the block tells the panel at its first end
         sent = []
@@ -127,7 +127,7 @@ def test_the_curve_waits_for_the_marker_and_takes_its_point(live):
     """The curve lane is handed a request only once its marker is back (so the two do not
     share a core while the user waits for the marker), leaves the marker's stiffness out
     and the marker's value fills that point: every stiffness of the curve is there."""
-    from app.gui.sections.transparency import ATLAS_STIFFNESSES
+    from app.live.workers import ATLAS_STIFFNESSES
 
     runner, panel = live
     w = panel.transparency.worker
@@ -152,7 +152,8 @@ def test_the_marker_is_the_full_critical_delay_and_unverified_is_no_number():
     (architecture, force control, filter, the environment's damping) to the bit; a point
     whose root counts do not confirm it (a 10x faster filter on a 100 N/m wall) is NaN
     and printed "unverified", drawn as no point."""
-    from app.gui.sections.transparency import _shown, critical_at, critical_text
+    from app.gui.sections.transparency import _shown, critical_text
+    from app.live.workers import critical_at
     from core.analysis import zwidth
     from core.analysis.contact_modes import scaled_filter
     from core.analysis.transparency import Environment

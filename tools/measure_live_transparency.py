@@ -161,8 +161,8 @@ def measure(rounds: int) -> dict:
     import viser
 
     from app.gui.panel import Panel
-    from app.gui.sections.transparency import ATLAS_STIFFNESSES
     from app.live.runner import Runner
+    from app.live.workers import ATLAS_STIFFNESSES
     from app.server import warm_up
     from tools.launch import free_port
 

@@ -19,6 +19,7 @@ import core
 from core.analysis.strikes import SETTLING_NAME
 from core.paper import experiment1
 
+from ..prose import spans
 from ..resources import RESULTS_JSON
 
 RESULTS = RESULTS_JSON
@@ -199,3 +200,16 @@ def apply_preset(runner, preset: Preset) -> None:
     runner.set_operator(preset.operator)
     runner.set_compare(preset.compare)
     runner.set_run(paused=False, speed=preset.speed)
+
+
+def wall_hint(R) -> str:
+    """The hint of the GUI's wall-stiffness slider, from the contact map: where PD
+    settles a small force step faster or slower than P with Table I's filter, and where
+    a 10x faster filter is unstable."""
+    faster, slower = spans(R, 1.0, "PD faster"), spans(R, 1.0, "P faster")
+    unstable = spans(R, 10.0, "PD unstable")
+    out = "small force steps, Table I filter: PD settles"
+    out += f" faster on {faster} N/m" if faster else " no faster anywhere"
+    out += f", slower on {slower} N/m" if slower else ""
+    out += f"; a 10x filter is unstable on {unstable} N/m" if unstable else ""
+    return out + " (yanksim reproduce)"

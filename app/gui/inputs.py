@@ -13,44 +13,13 @@ three significant digits, so what they apply is exactly what their label shows.
 from __future__ import annotations
 
 import math
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import core
+from core.physics.filters import gain_bounds
 
-_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
-
-
-def parse_number(label: str, text: str) -> float:
-    """The number a scientist means by ``text``: ``3000``, ``1e4``, ``2.5E-3``, ``-0.5``,
-    ``.5``. ValueError naming ``label`` for anything else (``1,5``, ``abc``, ``inf``)."""
-    s = str(text).strip()
-    if _NUMBER.fullmatch(s):
-        v = float(s)
-        if math.isfinite(v):
-            return v
-        raise ValueError(f"{label} = {s!r}: must be a finite number (this one overflows)")
-    if re.fullmatch(r"[+-]?\d*,\d+([eE][+-]?\d+)?", s):
-        raise ValueError(f"{label} = {s!r}: not a number; write the decimal point as '.' "
-                         f"({s.replace(',', '.')})")
-    raise ValueError(f"{label} = {s!r}: not a number (write e.g. 3000, 1e4, 2.5E-3, -0.5)")
-
-
-def format_number(v: float) -> str:
-    """The shortest text that parses back to exactly ``v`` (``1e5``, ``0.0005``, ``2e-6``);
-    powers of ten from 1e6 and below 1e-4 in scientific notation."""
-    v = float(v)
-    if v == int(v) and abs(v) < 1e6:
-        return str(int(v))
-    if abs(v) >= 1e6 or abs(v) < 1e-4:
-        for digits in range(17):
-            s = f"{v:.{digits}e}"
-            if float(s) == v:
-                break
-        mant, exp = s.split("e")
-        return f"{mant}e{int(exp)}"
-    return repr(v)
+from ..prose import format_number, parse_number
 
 
 def format_sci(v: float, unit: str = "") -> str:
@@ -70,30 +39,11 @@ def snap3(v: float) -> float:
 
 
 def filter_rule(name: str, value: float, f: core.FilterParams) -> None:
-    """Check the one filter gain the user changed against eqs. 40-42 with the other two
-    as they are, and name *that* gain's bound. The bounds on each, from
-    0 < alpha < 2 (40), 0 < beta < 4 - 2 alpha (41), 0 < gamma < 4 alpha beta/(2 - alpha) (42):
-
-    - alpha: 2 gamma/(4 beta + gamma) < alpha < min(2, (4 - beta)/2)
-    - beta:  gamma (2 - alpha)/(4 alpha) < beta < 4 - 2 alpha
-    - gamma: 0 < gamma < 4 alpha beta/(2 - alpha)
-    """
-    a, b, g = f.alpha, f.beta, f.gamma
-    if name == "alpha":
-        lo, hi = 2 * g / (4 * b + g), min(2.0, (4 - b) / 2)
-        why = (f"with beta = {b:g} and gamma = {g:g}, eqs. 40-42 need "
-               f"{lo:.6g} < alpha < {hi:.6g}")
-    elif name == "beta":
-        lo, hi = g * (2 - a) / (4 * a), 4 - 2 * a
-        why = (f"with alpha = {a:g} and gamma = {g:g}, eq. 41 needs beta < 4 - 2 alpha = {hi:.6g} "
-               f"and eq. 42 (gamma < 4 alpha beta/(2 - alpha)) needs beta > {lo:.6g}")
-    elif name == "gamma":
-        lo, hi = 0.0, 4 * a * b / (2 - a)
-        why = f"with alpha = {a:g} and beta = {b:g}, eq. 42 needs 0 < gamma < {hi:.6g}"
-    else:
-        return
-    if not lo < value < hi:
-        raise ValueError(f"{name} = {format_number(value)} refused: {why}")
+    """Refuse ``value`` for the one filter gain the user changed, naming *that* gain's
+    bound with the other two as they are (core.physics.filters.gain_bounds, eqs. 40-42)."""
+    bounds = gain_bounds(name, f.alpha, f.beta, f.gamma)
+    if bounds is not None and not bounds[0] < value < bounds[1]:
+        raise ValueError(f"{name} = {format_number(value)} refused: {bounds[2]}")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,6 @@ may chain into :meth:`sync` and :meth:`update_charts`).
 from __future__ import annotations
 
 import datetime
-import io
 import logging
 import math
 from collections.abc import Callable
@@ -27,14 +26,14 @@ import viser
 
 import core
 from core.analysis.strikes import SETTLING_DEF
-from core.simulation import CSV_READ_HINT, csv_units
+from core.simulation import CSV_READ_HINT, csv_units, samples_csv
 
 from ..live.runner import COPY_PIECE, SPEED_RANGE, Runner
-from ..reports.markdown import wall_hint
 from ..web.viser_guard import guard_of
+from ..web.viser_port import EXPORT_PATH  # served on the viewer's own port
 from .callbacks import user_action
 from .charts import LiveCharts
-from .experiments import PRESETS, apply_preset, load_results, verdict_text
+from .experiments import PRESETS, apply_preset, load_results, verdict_text, wall_hint
 from .impact import ImpactView
 from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .scene import fit_camera
@@ -44,7 +43,6 @@ from .sections.transparency import add_transparency_tab
 
 log = logging.getLogger("yanksim.panel")
 CHART_PANEL_PX = 360
-EXPORT_PATH = "/export.csv"  # served by the viewer on its own port (app.gui.viewer)
 CSV_TINY = 1e-15  # |x| below this is written as 0 (far below every channel's resolution in SI)
 
 GAINS = (
@@ -127,7 +125,7 @@ def _wall_hint() -> str:
 
 WALL = (
     FieldSpec("wall_stiffness_Npm", "wall stiffness", "N/m", lambda p: p.environment.wall_stiffness_Npm,
-              _wall_hint(),  # from the committed results (app.reports.markdown.wall_hint), never copied
+              _wall_hint(),  # from the committed results (app.gui.experiments.wall_hint), never copied
               log_range=(1.0, 6.0),
               bounds=(10, 1000000.0)),
 )
@@ -172,15 +170,14 @@ def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
     mode = v.force_control
     names = list(core.CHANNELS)
     other = "P" if mode == "PD" else "PD"
-    lines = [f"# yanksim export, {CSV_READ_HINT}",
-             f"# scenario {v.scenario.name}, force control {mode}"
+    lines = [f"yanksim export, {CSV_READ_HINT}",
+             f"scenario {v.scenario.name}, force control {mode}"
              + (f", twin in {other} (columns twin_*, the same steps: twin_t = t)" if twin is not None else "")
              + f", operator {v.operator}, t_end = {v.t:.4f} s, exported "
              + datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")]
-    lines.append("# parameters: " + "; ".join(f"{k}={val}" for k, val in v.params.flat().items()))
-    lines.append("# " + csv_units())
+    lines.append("parameters: " + "; ".join(f"{k}={val}" for k, val in v.params.flat().items()))
+    lines.append(csv_units())
     cols = names + ([f"twin_{c}" for c in names] if twin is not None else [])
-    lines.append(",".join(cols))
     block = main
     if twin is not None:
         k = min(twin.shape[1], main.shape[1])
@@ -188,13 +185,7 @@ def csv_text(main: np.ndarray, twin: np.ndarray | None, v) -> str:
         if k:
             tw[:, main.shape[1] - k:] = twin[:, twin.shape[1] - k:]
         block = np.vstack([main, tw])
-    block = np.where(np.abs(block) < CSV_TINY, 0.0, block)
-    buf = io.StringIO()
-    np.savetxt(buf, block.T, delimiter=",", fmt="%.9g")  # C formatting: 10 s exports in ~1 s
-    body = buf.getvalue()
-    if twin is not None:
-        body = body.replace("nan", "")  # the state is finite (the guard): nan only pads the twin
-    return "\n".join(lines) + "\n" + body
+    return samples_csv(block, "\n".join(lines), columns=cols, tiny=CSV_TINY, blank_nan=twin is not None)
 
 
 def export_samples(runner: Runner, seconds: float, twin: bool) -> tuple[np.ndarray, np.ndarray | None]:

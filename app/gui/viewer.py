@@ -17,109 +17,24 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import functools
-import http
 import io
 import logging
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import viser
-import websockets.asyncio.server as ws_server
-from websockets.datastructures import Headers
-from websockets.http11 import Response
 
 from ..live.runner import Runner
-from ..resources import STATIC
-from ..web.connections import HEAD_TIMEOUT_S, guarded_websocket_connection
 from ..web.hosts import HostPolicy
+from ..web.viser_port import EXPORT_PATH, ExportRoute, client_page_route, guarded_websocket_server
 from .downloads import pending_download_bytes
-from .inputs import parse_number
-from .panel import EXPORT_PATH, Panel
+from .panel import Panel
 from .scene import Scene, W, fit_camera
 
 log = logging.getLogger("yanksim.viewer")
 FRAME_CHANNELS = ("t", "f_env")  # what a frame reads of the new samples
 I_T, I_FENV = 0, 1
-FAVICON = STATIC / "favicon.ico"
-CLIENT_PATCH = FAVICON.parent / "viser_patch.js"  # inlined into viser's client page
-CLOSE_TIMEOUT_S = 0.5  # a websocket close handshake never waits longer than this
-EXPORT_WAIT_S = 0.6 * HEAD_TIMEOUT_S  # an export answers (or redirects to wait again) within this
-
-
-@contextlib.contextmanager
-def guarded_websocket_server(policy: HostPolicy, routes: dict | None = None):
-    """While viser starts its server, give websockets' ``serve`` our Host/Origin check,
-    the site icon, the connection cap and short handshake timeouts. viser 1.1 has no
-    hook for these; it calls ``websockets.asyncio.server.serve`` once (per port tried)
-    while ``ViserServer()`` runs, so the patch is in place only for that call. Yields
-    the connection class, whose ``book`` lists the open connections. ``routes``: path ->
-    ``async fn(connection, request) -> Response``, plain HTTP answers on the viewer's own origin
-    (filled in later: the dict is read at each request)."""
-    routes = {} if routes is None else routes
-    original = ws_server.serve
-    conn_cls = guarded_websocket_connection(ws_server.ServerConnection)
-    icon = FAVICON.read_bytes()
-
-    def check(inner, connection, request):
-        why = policy.refusal(request.headers.get("Host"), request.headers.get("Origin"))
-        if why:
-            return connection.respond(http.HTTPStatus.FORBIDDEN, why + "\n")
-        path = request.path.partition("?")[0]
-        if path == "/favicon.ico":
-            return Response(200, "OK", Headers({"Content-Type": "image/x-icon",
-                                                "Content-Length": str(len(icon))}), icon)
-        if path in routes:
-            answer = routes[path](connection, request)
-            if answer is not None:  # None: not this route's request (a websocket upgrade)
-                return answer
-        return inner(connection, request) if inner is not None else None
-
-    def serve(*args, **kw):
-        kw["process_request"] = functools.partial(check, kw.get("process_request"))
-        kw.update(open_timeout=HEAD_TIMEOUT_S, close_timeout=CLOSE_TIMEOUT_S, create_connection=conn_cls)
-        return original(*args, **kw)
-
-    ws_server.serve = serve
-    try:
-        yield conn_cls
-    finally:
-        ws_server.serve = original
-
-
-def patched_client_page() -> bytes:
-    """viser's client page (its one self-contained index.html) with static/viser_patch.js
-    inlined at the end of <head>: Enter in a text box submits only once the box's final
-    text has been sent, and log sliders do not show log10 in their number box."""
-    import viser
-
-    page = (Path(viser.__file__).parent / "client" / "build" / "index.html").read_text("utf-8")
-    script = "<script>\n" + CLIENT_PATCH.read_text("utf-8") + "\n</script>\n"
-    head = page.find("</head>")
-    if head < 0:  # another viser build: the patch goes first
-        return (script + page).encode()
-    return (page[:head] + script + page[head:]).encode()
-
-
-def client_page_route():
-    """The route answering GET / on the viewer's port with :func:`patched_client_page`
-    (websocket upgrades on / fall through to viser)."""
-    import gzip
-
-    plain = patched_client_page()
-    packed = gzip.compress(plain)  # as viser serves it: 0.8 MB of HTML is ~0.25 MB gzipped
-
-    def route(connection, request):
-        if request.headers.get("Upgrade", "").lower() == "websocket":
-            return None
-        zipped = "gzip" in request.headers.get("Accept-Encoding", "")
-        body = packed if zipped else plain
-        return Response(200, "OK", Headers({"Content-Type": "text/html; charset=utf-8",
-                                            "Content-Length": str(len(body)), "Cache-Control": "no-cache",
-                                            "Content-Encoding": "gzip" if zipped else "identity"}), body)
-    return route
 
 
 def warm_viser() -> int:
@@ -142,15 +57,6 @@ def warm_viser() -> int:
     return n
 
 
-def _unsent(connection) -> bool:
-    """Does ``connection`` still hold bytes it has not sent (or is it not done yet)?"""
-    try:
-        t = connection.transport
-        return t is not None and (t.get_write_buffer_size() > 0 or not t.is_closing())
-    except (AttributeError, RuntimeError):
-        return False
-
-
 class Viewer:
     """The viser server with the scene and the panel, and the thread that refreshes them."""
 
@@ -168,10 +74,8 @@ class Viewer:
         self.scene = Scene(self.server, v.params)
         self.panel = Panel(self.server, runner)
         self.panel.queued_bytes = self.queued_bytes
-        self._routes[EXPORT_PATH] = self._export_csv
+        self._routes[EXPORT_PATH] = ExportRoute(self.panel.export)
         self._routes["/"] = self._routes["/index.html"] = client_page_route()
-        self._export_job: tuple | None = None  # (ticket, future of (name, bytes))
-        self._exports: list = []  # connections an export was answered on
         self.fps = fps
         self.frames = 0
         self.errors = 0
@@ -201,61 +105,6 @@ class Viewer:
                 fit_camera(client, aspect)
 
         client.camera.on_update(on_camera)
-
-    async def _export_csv(self, connection, request) -> Response:
-        """GET /export.csv?seconds=N on the viewer's port: the panel's one-click export
-        (a link, so the browser downloads it from the page the user clicked in; a file
-        pushed over the websocket is not saved from a cross-origin frame). Formatting runs
-        in a worker thread; a request waits EXPORT_WAIT_S for it, then is redirected to
-        wait again (``&ticket=``), since viser's websocket server must answer within its
-        handshake timeout. One at a time, and none while an earlier one has not left this
-        server (a client that never reads cannot make it queue export after export):
-        meanwhile a 503."""
-        from urllib.parse import parse_qs, urlsplit
-
-        def text(status: int, reason: str, body: str) -> Response:
-            b = (body + "\n").encode()
-            return Response(status, reason, Headers({"Content-Type": "text/plain; charset=utf-8",
-                                                     "Content-Length": str(len(b))}), b)
-
-        q = parse_qs(urlsplit(request.path).query)
-        try:
-            seconds = parse_number("seconds", q.get("seconds", ["10"])[0])
-            if not 1.0 <= seconds <= 30.0:
-                raise ValueError(f"seconds = {seconds:g}: must be in [1, 30]")
-        except ValueError as e:
-            return text(400, "Bad Request", str(e))
-        ticket = q.get("ticket", [""])[0]
-        job = self._export_job
-        if ticket:
-            if job is None or job[0] != ticket:
-                return text(404, "Not Found", f"ticket={ticket!r}: no such export (it was sent or replaced)")
-        else:
-            unsent = [c for c in self._exports if _unsent(c)]
-            self._exports = unsent
-            if job is not None and job[1].done():  # finished but never collected: abandoned
-                job = self._export_job = None
-            if job is not None or unsent:
-                return text(503, "Service Unavailable", "another export is being prepared or sent; "
-                                                        "try again in a moment")
-            ticket = f"{time.monotonic_ns():x}"
-            work = asyncio.ensure_future(asyncio.to_thread(self.panel.export, seconds))
-            job = self._export_job = (ticket, work)
-        try:  # a websocket server answers within its handshake timeout: redirect to wait again
-            name, body = await asyncio.wait_for(asyncio.shield(job[1]), EXPORT_WAIT_S)
-        except asyncio.TimeoutError:
-            return Response(307, "Temporary Redirect", Headers({
-                "Location": f"{EXPORT_PATH}?seconds={seconds:g}&ticket={ticket}", "Content-Length": "0",
-                "Cache-Control": "no-store"}), b"")
-        except Exception as e:  # the copy failed (the runner stopped): say so
-            self._export_job = None
-            return text(500, "Internal Server Error", f"export failed: {e}")
-        self._export_job = None
-        self._exports.append(connection)
-        return Response(200, "OK", Headers({"Content-Type": "text/csv; charset=utf-8",
-                                            "Content-Disposition": f'attachment; filename="{name}"',
-                                            "Content-Length": str(len(body)), "Cache-Control": "no-store"}),
-                        body)
 
     def queued_bytes(self) -> int:
         """Bytes waiting to be sent to all websocket clients: their sockets' write buffers

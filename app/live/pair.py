@@ -230,10 +230,12 @@ class SimPair:
                 self.main.scenario.name, self.epoch)
 
     # -- commands -------------------------------------------------------------------------
-    def set_params(self, new: core.SimParams) -> bool:
+    def set_params(self, new: core.SimParams, checked: bool = False) -> bool:
         """Apply validated parameters to both runs; True if the control period changed,
-        which restarts the run (the kernel's time is steps x T_s, so it would jump)."""
-        self.check_live(new, twin=self.twin is not None)
+        which restarts the run (the kernel's time is steps x T_s, so it would jump).
+        ``checked``: :meth:`check_live` already passed for this pair as it is now."""
+        if not checked:
+            self.check_live(new, twin=self.twin is not None)
         period_changed = new.T_s != self.main.params.T_s
         if new.controller.force_control != self.main.force_control:
             self.mode_switches.append((self.main.t, new.controller.force_control))

@@ -147,16 +147,18 @@ class Runner:
 
         def prepare(pair: SimPair):
             new = validated(pair)
-            return pair.probe(new), pair.probe_key()
+            return new, pair.probe(new), pair.probe_key()
 
-        probe, key = self.command(prepare, changes=False)
+        new, probe, key = self.command(prepare, changes=False)
         self._trial(probe, changes)  # off the runner thread: it runs on copies
 
         def apply(pair: SimPair):
-            new = validated(pair)
-            if pair.probe_key() != key:  # changed meanwhile (another client): try it again, here
+            nonlocal new
+            if pair.probe_key() != key:  # changed meanwhile (another client): check and try again
+                new = validated(pair)
                 self._trial(pair.probe(new), changes)
-            if pair.set_params(new):
+            # checked once, by validated(), for the pair as it is now (the key says so)
+            if pair.set_params(new, checked=True):
                 self._pacer.set_period(new.T_s)
             return new
         return self.command(apply)

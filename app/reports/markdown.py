@@ -9,9 +9,9 @@ import math
 import os
 from pathlib import Path
 
+from ..prose import fmt_k, scale_index
 from . import delay as report_delay
 from . import transparency as report_transparency
-from .section import fmt_k
 
 README_START = "<!-- results:start -->"
 README_END = "<!-- results:end -->"
@@ -435,16 +435,12 @@ def section_exp2(R) -> list[str]:
     return L
 
 
-def _scale_index(c: dict, scale: float) -> int:
-    return min(range(len(c["filter_scale"])), key=lambda i: abs(math.log(c["filter_scale"][i] / scale)))
-
-
 def region_words(R, scale: float, short: bool = False) -> str:
     """The contact map's row at filter ``scale`` in words: where PD settles a small step
     faster, slower, alike (within 5 %), or is unstable; with ``short``, without the
     percentages."""
     c = R["contact"]
-    rows = [r for r in c["regions"] if r["scale"] == c["filter_scale"][_scale_index(c, scale)]]
+    rows = [r for r in c["regions"] if r["scale"] == c["filter_scale"][scale_index(c, scale)]]
     words = {"PD faster": "PD faster", "P faster": "PD slower", "alike": "alike",
              "PD unstable": "PD unstable", "P unstable": "P unstable", "both unstable": "both unstable",
              "not computed": "not computed"}
@@ -469,7 +465,7 @@ def section_contact(R) -> list[str]:
     """Where PD helps: regions, the nonlinear check, Table I's row, the check points."""
     c = R["contact"]
     a = c["check"]["agreement"]
-    i1 = _scale_index(c, 1.0)
+    i1 = scale_index(c, 1.0)
     L = ["## Where PD helps: the slave resting on a wall", "",
          "Small-step settling time of the true contact force, PD (t_PD) against P (t_P), per filter "
          "bandwidth scale ('alike': within 5 %):", ""]
@@ -739,23 +735,3 @@ def write_readme_block(readme: Path, R, outdir: Path) -> None:
 def readme_block_of(text: str) -> str:
     """The text between the markers of a README (without them)."""
     return text.split(README_START, 1)[1].split(README_END, 1)[0].strip("\n")
-
-
-def _spans(R, scale: float, verdict: str) -> str:
-    c = R["contact"]
-    row = c["filter_scale"][_scale_index(c, scale)]
-    spans = [(r["k_lo"], r["k_hi"]) for r in c["regions"] if r["scale"] == row and r["verdict"] == verdict]
-    return " and ".join(f"{fmt_k(a)}" if a == b else f"{fmt_k(a)}-{fmt_k(b)}" for a, b in spans)
-
-
-def wall_hint(R) -> str:
-    """The hint of the GUI's wall-stiffness slider, from the contact map: where PD
-    settles a small force step faster or slower than P with Table I's filter, and where
-    a 10x faster filter is unstable."""
-    faster, slower = _spans(R, 1.0, "PD faster"), _spans(R, 1.0, "P faster")
-    unstable = _spans(R, 10.0, "PD unstable")
-    out = "small force steps, Table I filter: PD settles"
-    out += f" faster on {faster} N/m" if faster else " no faster anywhere"
-    out += f", slower on {slower} N/m" if slower else ""
-    out += f"; a 10x filter is unstable on {unstable} N/m" if unstable else ""
-    return out + " (yanksim reproduce)"

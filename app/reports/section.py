@@ -11,16 +11,6 @@ from pathlib import Path
 import numpy as np
 
 
-def fmt_k(k: float) -> str:
-    """A stiffness for prose: 10, 178, 1.8e3, 5.6e4, 1e6."""
-    if k < 1e3:
-        return f"{k:.3g}"
-    m, e = f"{k:.1e}".split("e")
-    m = m.rstrip("0").rstrip(".")
-    return f"{m}e{int(e)}"
-
-
-
 def jsonable(x):
     """``x`` with numpy scalars made Python numbers, complex numbers [re, im], tuples
     lists and non-finite floats None: what json.dumps(allow_nan=False) accepts."""

@@ -91,7 +91,7 @@ def _intervals(points, delay_s):
 
 
 def _k(k: float) -> str:
-    from .section import fmt_k
+    from ..prose import fmt_k
 
 
     return fmt_k(k)

@@ -150,7 +150,10 @@ class BrokenLoop:
         return self._circles[key]
 
 
-def _io_indices(sim: Simulation):
+def io_indices(sim: Simulation):
+    """(field names, state slots in, state slots out) of the broken loop of ``sim``: its
+    memory fields, then the packet the channel delivers next period (in) and the one it
+    sends (out), as flat float64 indices of its state (:func:`period_map`'s slots)."""
     p = sim.params
     names = memory_fields(sim.P) + list(_ARCH_MEMORY.get(p.channel.architecture, ()))
     mem = [flat_index(STATE, n) for n in names]
@@ -199,7 +202,7 @@ def broken_loop(params, scenario, settle_s: float = 2.0, iters: int = 8, tol: fl
     sim = Simulation(p1, scenario, buffer=1)
     sim.step(int(round(settle_s / T)))
     sim.clear_fault()
-    names, idx_in, idx_out = _io_indices(sim)
+    names, idx_in, idx_out = io_indices(sim)
     S = sim.S.copy()
     flat = S.view(np.ndarray).view(np.float64)
     res = math.inf

@@ -66,7 +66,7 @@ import numpy as np
 from ..records import PARAMS, flat_index
 from ..scenarios import Scenario
 from ..simulation import Simulation
-from .delay_analysis import NO_QUANT, _io_indices, period_jacobian, period_map
+from .delay_analysis import NO_QUANT, io_indices, period_jacobian, period_map
 
 ENVIRONMENT_KINDS = ("free", "spring", "wall")
 # a linearisation point whose one-period residual max |F(x) - x| / (1 + |x|) exceeds this
@@ -218,7 +218,7 @@ def two_port(params, settle_periods: int = 20) -> TwoPort:
     sim = Simulation(p1, sc, buffer=max(1, settle_periods))
     sim.step(settle_periods)  # the channel in steady operation (packets in flight at rest)
     sim.clear_fault()
-    names, idx_in, idx_out = _io_indices(sim)
+    names, idx_in, idx_out = io_indices(sim)
     S = sim.S.copy()
     x0 = S.view(np.ndarray).view(np.float64)[idx_in]
     r = period_map(S, sim.P, idx_in, idx_out, x0) - x0

@@ -145,19 +145,6 @@ def atlas(params=None, rows=ROWS, stiffnesses=STIFFNESSES_NPM, dampings=(20.0,))
     return out
 
 
-def stable_range(points, delay_s: float) -> tuple[float, float]:
-    """(lowest, highest) stiffness of ``points`` (one row and damping of :func:`atlas`)
-    stable at one-way delay ``delay_s`` (critical delay above it): the Z-width on that grid;
-    (nan, nan) if none is, or if an unverified point lies inside the range."""
-    ks = [p["k_Npm"] for p in points if p["delay_s"] > delay_s]
-    if not ks:
-        return math.nan, math.nan
-    lo, hi = min(ks), max(ks)
-    if any(math.isnan(p["delay_s"]) and lo <= p["k_Npm"] <= hi for p in points):
-        return math.nan, math.nan
-    return lo, hi
-
-
 def check_points(params=None, points=((("acceleration", "PD", 1.0), 1e5), (("acceleration", "P", 1.0), 1e5),
                                       (("force-position", "PD", 1.0), 1e3),
                                       (("four-channel", "PD", 1.0), 1e4), (("four-channel", "PD", 1.0), 1e5)),

@@ -138,11 +138,6 @@ def steps(seconds: float, T_s: float) -> int:
     return int(round(seconds / T_s))
 
 
-def in_flight(d) -> int:
-    """Packets sent and not yet delivered (or dropped) in one direction."""
-    return int(d.sent - d.next)
-
-
 def read_velocities(s, params) -> tuple[float, float]:
     """The other side's velocity each side reads now under ``params``, in its own frame:
     (v_s' at the master, v_m' at the slave) [m/s], as core.physics.kernel.bilateral forms them.

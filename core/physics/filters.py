@@ -47,6 +47,29 @@ def check_alpha_beta_gamma(alpha: float, beta: float, gamma: float) -> None:
         )
 
 
+def gain_bounds(name: str, alpha: float, beta: float, gamma: float) -> tuple[float, float, str] | None:
+    """(lo, hi, why): the open interval eqs. (40)-(42) leave to the gain ``name`` with the
+    other two as they are, and the rule in words; None for a name that is not a gain.
+    From 0 < alpha < 2 (40), 0 < beta < 4 - 2 alpha (41), 0 < gamma < 4 alpha beta/(2 - alpha) (42):
+
+    - alpha: 2 gamma/(4 beta + gamma) < alpha < min(2, (4 - beta)/2)
+    - beta:  gamma (2 - alpha)/(4 alpha) < beta < 4 - 2 alpha
+    - gamma: 0 < gamma < 4 alpha beta/(2 - alpha)
+    """
+    a, b, g = alpha, beta, gamma
+    if name == "alpha":
+        lo, hi = 2 * g / (4 * b + g), min(2.0, (4 - b) / 2)
+        return lo, hi, f"with beta = {b:g} and gamma = {g:g}, eqs. 40-42 need {lo:.6g} < alpha < {hi:.6g}"
+    if name == "beta":
+        lo, hi = g * (2 - a) / (4 * a), 4 - 2 * a
+        return lo, hi, (f"with alpha = {a:g} and gamma = {g:g}, eq. 41 needs beta < 4 - 2 alpha = {hi:.6g} "
+                         f"and eq. 42 (gamma < 4 alpha beta/(2 - alpha)) needs beta > {lo:.6g}")
+    if name == "gamma":
+        hi = 4 * a * b / (2 - a)
+        return 0.0, hi, f"with alpha = {a:g} and beta = {b:g}, eq. 42 needs 0 < gamma < {hi:.6g}"
+    return None
+
+
 @njit(cache=True)
 def abg_step(q, qd, qdd, meas, T, alpha, beta, gamma):
     """One predict (34)-(36) + update (37)-(39) step; returns the smoothed (q, qd, qdd)."""
