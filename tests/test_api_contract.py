@@ -15,13 +15,14 @@ import pytest
 
 import core
 from app.live.pair import OPERATOR_KINDS
-from app.web.api import State
+from app.web.schemas import State
 from tools.launch import ROOT
 
-APP_MODULES = ["app.web.api", "app.live.commands", "app.web.connections", "app.gui.downloads",
-               "app.web.hosts",
-               "tools.launch",
-               "app.live.pacer", "app.live.pair", "app.live.runner", "app.server", "app.live.stats"]
+APP_MODULES = ["app.web.api", "app.web.control", "app.web.http_guard", "app.web.pages", "app.web.recordings",
+               "app.web.schemas", "app.web.viser_port", "app.live.commands", "app.web.connections",
+               "app.gui.downloads", "app.web.hosts", "tools.launch", "app.live.pacer", "app.live.pair",
+               "app.live.runner", "app.live.workers", "app.server", "app.live.stats", "app.prose",
+               "app.resources"]
 
 
 def test_state_model_is_core_channel_list_plus_the_run_status():

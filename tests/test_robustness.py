@@ -17,8 +17,10 @@ import websockets
 from fastapi.testclient import TestClient
 
 from app.live.runner import Runner
-from app.web.api import MAX_BODY_BYTES, MAX_EXPORTS, create_app
+from app.web.api import create_app
 from app.web.hosts import HostPolicy
+from app.web.http_guard import MAX_BODY_BYTES
+from app.web.recordings import MAX_EXPORTS
 from tools import viser_wire
 from tools.launch import start_server
 

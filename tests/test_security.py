@@ -1,7 +1,7 @@
 """Local by default, bounded inputs, no file paths, no CORS."""
 
 from app.server import host_warning
-from app.web.api import MAX_BODY_BYTES
+from app.web.http_guard import MAX_BODY_BYTES
 
 
 def test_only_other_hosts_warn():
