@@ -16,6 +16,19 @@ __all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PROJECT_JS", "Served", "fr
            "start_server", "viser_frame", "wait_for"]
 
 
+def pytest_collection_modifyitems(config, items):
+    """Mark each test by what it uses: the ``browser`` fixture -> browser, the ``server``
+    fixture -> server, the ``reproduction`` fixture -> slow."""
+    for item in items:
+        names = getattr(item, "fixturenames", ())
+        if "browser" in names:
+            item.add_marker(pytest.mark.browser)
+        if "server" in names or "browser" in names:
+            item.add_marker(pytest.mark.server)
+        if "reproduction" in names:
+            item.add_marker(pytest.mark.slow)
+
+
 def wait_for(pred, timeout: float = 8.0, poll: float = 0.05):
     """Poll ``pred`` until it returns something truthy (returned) or ``timeout`` seconds
     pass (then its last value is returned, so ``assert wait_for(...)`` fails on it)."""

@@ -97,6 +97,7 @@ def test_1_the_feed_runs_at_its_nominal_rate(server):
     assert rate >= 0.85 * FEED_HZ, f"{rate:.1f} messages/s"  # old: 30-40 of the 60
 
 
+@pytest.mark.server
 def test_1_never_reading_feel_clients_do_not_lock_the_page_out():
     from app.web.feel import FEEL_PING_S, MAX_CLIENTS
 
@@ -406,6 +407,7 @@ def test_10_a_422_caused_by_the_twins_setting_says_it_is_the_twins(server):
     assert d["loc"][-1] == "passivity" and "the twin's own setting" in d["msg"], d
 
 
+@pytest.mark.server
 def test_10_sigterm_exits_cleanly_through_serve():
     s = start_server("--scenario", "free")
     s.client.close()

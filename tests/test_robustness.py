@@ -219,6 +219,7 @@ def test_9_viser_refuses_other_sites_websockets_and_foreign_hosts(server):
 
 
 # -- 10: exports and recordings -------------------------------------------------------------
+@pytest.mark.server
 def test_10_exports_to_a_client_that_never_reads_do_not_pile_up():
     srv = start_server("--scenario", "nail")
     socks = []
@@ -302,6 +303,7 @@ def test_11_a_request_head_that_never_ends_is_cut_off(server):
     assert closed, "the server kept a dripping request head open for 15 s"
 
 
+@pytest.mark.server
 def test_11_idle_sockets_cannot_starve_the_api_under_a_small_descriptor_limit():
     srv = start_server("--scenario", "free", nofile=1024)
     socks = []

@@ -22,6 +22,7 @@ def port_free(port: int) -> bool:
             return False
 
 
+@pytest.mark.server
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_signal_stops_everything_within_2_s(sig):
     s = start_server("--scenario", "wall")
@@ -37,6 +38,7 @@ def test_signal_stops_everything_within_2_s(sig):
     assert "Traceback" not in out
 
 
+@pytest.mark.server
 def test_12_a_client_that_never_reads_does_not_hold_the_shutdown():
     s = start_server("--scenario", "nail")
     stuck = viser_wire.stuck_socket(s.viser_port)
@@ -49,6 +51,7 @@ def test_12_a_client_that_never_reads_does_not_hold_the_shutdown():
     assert port_free(s.port) and port_free(s.viser_port)
 
 
+@pytest.mark.server
 def test_default_binds_localhost_only():
     s = start_server("--scenario", "free")
     try:

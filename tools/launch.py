@@ -51,12 +51,13 @@ class Served:
 
 
 def start_server(*args: str, wait: float = 60.0, root: Path | str | None = None,
-                 nofile: int | None = None) -> Served:
+                 nofile: int | None = None, command: list[str] | None = None) -> Served:
     """`python -m app.cli serve` with ``args`` on free ports; returns once the runner is alive.
 
     ``root``: the checkout to run (default: this one; the attack script measures an older
-    tree this way). ``nofile``: the server's descriptor limit (soft and hard), to reproduce
-    a machine with a small ``ulimit -n``.
+    tree this way), the server's working folder. ``nofile``: the server's descriptor limit
+    (soft and hard), to reproduce a machine with a small ``ulimit -n``. ``command``: what
+    runs instead of ``python -m app.cli`` (an installed ``yanksim``, say).
     """
     port, vport = free_port(), free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
@@ -76,7 +77,7 @@ def start_server(*args: str, wait: float = 60.0, root: Path | str | None = None,
 
     # A file, not a pipe: a server that logs a lot must never block on a full pipe.
     fd, log = tempfile.mkstemp(prefix="yanksim-serve-", suffix=".log")
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port),
+    proc = subprocess.Popen([*(command or [sys.executable, "-m", "app.cli"]), "serve", "--port", str(port),
                              "--viser-port", str(vport), *args], cwd=cwd, env=env,
                             stdout=fd, stderr=subprocess.STDOUT,
                             preexec_fn=child_setup)

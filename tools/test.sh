@@ -12,7 +12,7 @@ PY=${PYTHON:-python3}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install -q --upgrade pip
 .venv/bin/python -m pip install -q -e ".[test]"
-# numba caches inlined helpers under the caller: after editing core/, stale caches lie
-rm -f core/__pycache__/*.nbi core/__pycache__/*.nbc
+# numba's cache is kept valid, not deleted: tests/conftest.py keys it by core/'s sources
+# (tools/numba_cache.py), so a run after an unrelated change compiles nothing
 .venv/bin/ruff check .
 .venv/bin/python -m pytest "$@"
