@@ -9,12 +9,12 @@ import math
 import os
 from pathlib import Path
 
+from . import blocks
 from . import delay as report_delay
 from . import transparency as report_transparency
 from .section import fmt_k
 
-README_START = "<!-- results:start -->"
-README_END = "<!-- results:end -->"
+README_START, README_END = blocks.markers("results")
 CHS = ("position", "velocity", "force", "yank")  # Table II's channels
 
 
@@ -591,8 +591,8 @@ def section_transparency(R) -> list[str]:
 def markdown(R) -> str:
     """results.md from the saved results."""
     L = []
-    for sec in (section_header, section_main_table, section_definitions, section_fig2, section_exp1,
-                section_exp2, section_contact, section_drag, section_roots, section_delay,
+    for sec in (section_header, section_main_table, section_findings, section_definitions, section_fig2,
+                section_exp1, section_exp2, section_contact, section_drag, section_roots, section_delay,
                 section_transparency):
         L += sec(R)
         if L[-1] != "":
@@ -602,7 +602,7 @@ def markdown(R) -> str:
 
 # -- the README block and the GUI hint ------------------------------------------------------------
 def conclusions(R) -> list[str]:
-    """The findings in plain words (README and results.md share them)."""
+    """The findings in plain words (results.md in full; the README their headlines)."""
     ro, f2, e1, c = R["roots"], R["fig2"], R["exp1"], R["contact"]
     big = c["check_large"]
     dp = ro["designed_position"]
@@ -668,20 +668,41 @@ def conclusions(R) -> list[str]:
     ]
 
 
+def _findings_figures(R) -> list[str]:
+    """The figures the findings speak of, in their order."""
+    f2, e1, ro = R["fig2"], R["exp1"], R["roots"]
+    return [f2["png"], e1["png"], *R["exp2"]["png"], R["contact"]["png"], R["drag"]["png"], ro["png"]]
+
+
+def section_findings(R) -> list[str]:
+    """The findings in plain words with the figures they speak of (figures beside results.md)."""
+    L = ["## Findings", ""]
+    for para in conclusions(R):
+        if para.startswith("- "):
+            L.append(para)
+        else:
+            if L[-1].startswith("- "):
+                L.append("")  # a paragraph after a list is not part of its last item
+            L += [para, ""]
+    L += [f"![{p}]({p})" for p in _findings_figures(R)]
+    return L + [""]
+
+
 def readme_block(R, figdir: str) -> str:
-    """The README's Results section (between the markers) from the saved results; figure
-    links relative to the README (``figdir``)."""
+    """The README's Results section (between the markers) from the saved results: the main
+    table and the findings' headlines, linked into results.md (``figdir``: the results
+    folder relative to the README), where the findings are in full."""
     f2, e1, ro = R["fig2"], R["exp1"], R["roots"]
     P = R["paper"]
     d = e1["operators"][e1["default_model"]]
     cal = f2["snr_calibrated"]
     r = f2["ratio_abg_over_euler"]
     fe = e1["force_errors"]
-    pngs = [f2["png"], e1["png"], *R["exp2"]["png"], R["contact"]["png"], R["drag"]["png"], ro["png"]]
     L = ["## Results", "",
          f"`yanksim reproduce --out docs/results` ({R['cpu_s']:.0f} s of CPU; it also rewrites this block) "
-         f"writes the figures, [results.md]({figdir}/results.md) (all tables and the definitions used) and "
-         f"[results.json]({figdir}/results.json). Main figures, ours beside the paper's:", "",
+         f"writes the figures, [results.md]({figdir}/results.md) (all tables, the findings with their "
+         f"figures, the definitions used) and [results.json]({figdir}/results.json). Main figures, ours "
+         "beside the paper's:", "",
          "| figure | quantity | paper | ours |", "|---|---|---|---|",
          f"| Fig. 2 | yank SNR, Euler + 3rd-order LP, wc = 1000 rad/s | {P['snr_euler']} | "
          f"{cal['euler_1000']:.2f} "
@@ -709,36 +730,22 @@ def readme_block(R, figdir: str) -> str:
          f"{fmt_c(ro['force_P']['designed'])} / {fmt_c(ro['force_PD_fast']['designed'])} (designed) | "
          f"{fmt_c(ro['force_P']['fit'])} / {fmt_c(ro['force_PD_fast']['fit'])} / "
          f"{fmt_c(ro['force_PD_tableI']['fit'])} |",
+         "", f"The findings, each in full with its figures in [results.md]({figdir}/results.md#findings):",
          ""]
-    L += [f"![{p}]({figdir}/{p})" for p in pngs]
-    L.append("")
-    for para in conclusions(R):
-        if para.startswith("- "):
-            L.append(para)
-        else:
-            if L[-1].startswith("- "):
-                L.append("")  # a paragraph after a list is not part of its last item
-            L += [para, ""]
-    while L and L[-1] == "":
-        L.pop()
+    L += [f"- {para[2:].split('**', 1)[0].rstrip('.')}" for para in conclusions(R) if para.startswith("**")]
     return "\n".join(L)
 
 
 def write_readme_block(readme: Path, R, outdir: Path) -> None:
     """Replace the text between README_START and README_END in ``readme`` by
-    :func:`readme_block`; ValueError if the markers are missing."""
-    text = Path(readme).read_text()
-    if README_START not in text or README_END not in text:
-        raise ValueError(f"{readme}: the markers {README_START} and {README_END} are missing")
+    :func:`readme_block`; ValueError naming the file and the missing marker."""
     figdir = os.path.relpath(Path(outdir).resolve(), Path(readme).resolve().parent)
-    head, rest = text.split(README_START, 1)
-    _, tail = rest.split(README_END, 1)
-    Path(readme).write_text(f"{head}{README_START}\n{readme_block(R, figdir)}\n{README_END}{tail}")
+    blocks.replace_block(readme, "results", readme_block(R, figdir))
 
 
 def readme_block_of(text: str) -> str:
     """The text between the markers of a README (without them)."""
-    return text.split(README_START, 1)[1].split(README_END, 1)[0].strip("\n")
+    return blocks.block_of(text, "results", "README")
 
 
 def _spans(R, scale: float, verdict: str) -> str:
