@@ -3,6 +3,11 @@ in the simulation to its click, and the runner's timing with sound and gamepad o
 against off, interleaved in one session (figures printed, nothing asserted).
 
     .venv/bin/python tools/measure_feel.py [--seconds 30] [--rounds 2] [--no-scene] [--json]
+    .venv/bin/python tools/measure_feel.py --doc docs/performance/live.md LABEL=JSON ...
+
+The second form measures nothing: it rewrites the feel block of that file
+(app.reports.blocks; ``--readme``, the option's old name, does the same) from saved
+``--json`` outputs (docs/measurements/feel_*.json).
 
 Starts `yanksim serve` (nail scenario), opens the app's page in Debian's headless
 Chromium with the real WebAudio (autoplay allowed, so no gesture is needed) and a
@@ -31,8 +36,9 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from app.reports import blocks  # noqa: E402
 from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
-from tools.measure_live import cpu_seconds, finish, write_block  # noqa: E402
+from tools.measure_live import cpu_seconds, finish  # noqa: E402
 
 PAD = """
 (() => {
@@ -93,12 +99,12 @@ def phase(srv, pg, on: bool, seconds: float) -> dict:
     return out
 
 
-START, END = "<!-- feel:start -->", "<!-- feel:end -->"
+DOC, BLOCK = "docs/performance/live.md", "feel"  # where the table lives (app.reports.blocks)
 
 
-def readme_block(runs: dict[str, dict]) -> str:
-    """The README's figures from saved measurements ({label: this tool's --json output})."""
-    L = [START, "", "| measured with | phase | sim s per wall s | late chunks | server CPU [% of a core] | "
+def doc_block(runs: dict[str, dict]) -> str:
+    """The feel block's figures from saved measurements ({label: this tool's --json output})."""
+    L = ["| measured with | phase | sim s per wall s | late chunks | server CPU [% of a core] | "
          "contact to click, median / p95 [ms] | message transit, median / p95 [ms] | load average |",
          "|---|---|---|---|---|---|---|---|"]
     for label, d in runs.items():
@@ -119,13 +125,12 @@ def readme_block(runs: dict[str, dict]) -> str:
         L += ["", f"The click latency includes the {1e3 * (audio[0] + audio[1]):.0f} ms the browser reports "
               f"for its audio output (baseLatency {1e3 * audio[0]:.0f} ms + outputLatency "
               f"{1e3 * audio[1]:.0f} ms, headless Chromium's default device)."]
-    L += ["", END]
     return "\n".join(L)
 
 
-def write_readme(readme: str, runs: dict[str, dict]) -> None:
-    """Rewrite the block between START and END in ``readme``."""
-    write_block(readme, START, END, readme_block(runs))
+def write_doc(doc: str, runs: dict[str, dict]) -> None:
+    """Rewrite the feel block of the markdown file ``doc``."""
+    blocks.replace_block(doc, BLOCK, doc_block(runs))
 
 
 def main() -> int:
@@ -133,14 +138,14 @@ def main() -> int:
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
-                    help="measure nothing: rewrite README's feel block from saved --json outputs")
+    ap.add_argument("--doc", "--readme", dest="doc", nargs="+", metavar=("DOC", "LABEL=JSON"),
+                    help=f"measure nothing: rewrite the feel block of DOC ({DOC}) from saved --json outputs")
     ap.add_argument("--no-scene", action="store_true",
                     help="block the viser scene (its software WebGL shares the page's renderer)")
     a = ap.parse_args()
-    if a.readme:
-        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.readme[1:])}
-        write_readme(a.readme[0], runs)
+    if a.doc:
+        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.doc[1:])}
+        write_doc(a.doc[0], runs)
         return 0
     from playwright.sync_api import sync_playwright
 

@@ -1,6 +1,7 @@
 """Measure the live app with one headless browser attached (figures printed, nothing asserted).
 
-    .venv/bin/python tools/measure_live.py [--seconds 60]
+    .venv/bin/python tools/measure_live.py [--seconds 60] [--root DIR] [--compare] [--json]
+    .venv/bin/python tools/measure_live.py --doc docs/performance/live.md LABEL=JSON ...
 
 Starts `yanksim serve` on free ports, opens the page in Debian's headless Chromium,
 auto-hammers the nail (``--compare``: with the P/PD twin, whose traces join the charts
@@ -8,6 +9,9 @@ and the impact view), and reports: the runner's drift, late chunks and real-time
 factor, the server process's CPU (from /proc), the bytes per second sent to the
 browser on viser's websocket (the kernel's socket counters, via ss), and the delay
 from an operator change to slave motion (API call -> applied -> slave moved 50 um).
+The second form measures nothing: it rewrites the live block of that file
+(app.reports.blocks; ``--readme``, the option's old name, does the same) from saved
+``--json`` outputs (docs/measurements/live_*.json), one column each.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from app.reports import blocks  # noqa: E402
 from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
 
 
@@ -43,14 +48,7 @@ def finish(out: dict, as_json: bool) -> int:
     return 0
 
 
-def write_block(readme: str, start: str, end: str, block: str) -> None:
-    """Rewrite the text from the marker ``start`` to ``end`` (both kept) in ``readme``."""
-    text = open(readme).read()
-    i, j = text.index(start), text.index(end) + len(end)
-    open(readme, "w").write(text[:i] + block + text[j:])
-
-
-START, END = "<!-- live:start -->", "<!-- live:end -->"
+DOC, BLOCK = "docs/performance/live.md", "live"  # where the table lives (app.reports.blocks)
 ROWS = (("real-time factor (sim s per wall s)", "< 1 % off", lambda d: f"{d['sim_over_wall']:.3f}"),
         ("runner's real-time factor (its 2 s window)", "1.00", lambda d: f"{d['rt_factor_reported']:.4f}"),
         ("drift (sim minus owed time)", "< 1 ms", lambda d: f"{d['drift_ms']:.2f} ms"),
@@ -66,13 +64,13 @@ ROWS = (("real-time factor (sim s per wall s)", "< 1 % off", lambda d: f"{d['sim
         ("load average (1 min) at the end", "", lambda d: f"{d['load_average_1min']:.1f}"))
 
 
-def readme_block(runs: dict[str, dict]) -> str:
-    """The README's table from saved measurements ({label: this tool's --json output}),
+def doc_block(runs: dict[str, dict]) -> str:
+    """The live block's table from saved measurements ({label: this tool's --json output}),
     one column a run."""
-    L = [START, "", "| figure | target | " + " | ".join(runs) + " |", "|---|---|" + "---|" * len(runs)]
+    L = ["| figure | target | " + " | ".join(runs) + " |", "|---|---|" + "---|" * len(runs)]
     L += [f"| {name} | {target} | " + " | ".join(f(d) for d in runs.values()) + " |"
           for name, target, f in ROWS]
-    return "\n".join(L + ["", END])
+    return "\n".join(L)
 
 
 def bytes_sent(port: int) -> int:
@@ -118,12 +116,13 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--root", default=None, help="run the server from another checkout (A/B)")
     ap.add_argument("--compare", action="store_true", help="run the compare twin too (its traces charted)")
-    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
-                    help="only rewrite README's measured block from saved --json outputs, one column each")
+    ap.add_argument("--doc", "--readme", dest="doc", nargs="+", metavar=("DOC", "LABEL=JSON"),
+                    help=f"only rewrite the live block of DOC ({DOC}) from saved --json outputs, one column "
+                         "each")
     a = ap.parse_args()
-    if a.readme:
-        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.readme[1:])}
-        write_block(a.readme[0], START, END, readme_block(runs))
+    if a.doc:
+        runs = {lab: json.load(open(path)) for lab, path in (x.split("=", 1) for x in a.doc[1:])}
+        blocks.replace_block(a.doc[0], BLOCK, doc_block(runs))
         return 0
     from playwright.sync_api import sync_playwright
 

@@ -2,10 +2,11 @@
 (figures printed, nothing asserted).
 
     .venv/bin/python tools/measure_live_transparency.py [--rounds 3] [--json]
-    .venv/bin/python tools/measure_live_transparency.py --readme README.md LABEL=JSON ...
+    .venv/bin/python tools/measure_live_transparency.py --doc docs/performance/live.md LABEL=JSON ...
 
-The second form measures nothing: it rewrites README's table between
-``<!-- transparency-live:start -->`` and ``<!-- transparency-live:end -->`` from saved
+The second form measures nothing: it rewrites the table between
+``<!-- transparency-live:start -->`` and ``<!-- transparency-live:end -->`` of that file
+(app.reports.blocks; ``--readme``, the option's old name, does the same) from saved
 ``--json`` outputs (docs/measurements/live_transparency*.json), one row each.
 
 In one process, as `yanksim serve` assembles them: the real-time runner (wall scenario),
@@ -45,9 +46,10 @@ import time
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from app.reports import blocks  # noqa: E402
 from tools.measure_live import finish  # noqa: E402
 
-START, END = "<!-- transparency-live:start -->", "<!-- transparency-live:end -->"
+DOC, BLOCK = "docs/performance/live.md", "transparency-live"  # where the table lives
 
 
 REAL_TIME = 0.99  # a phase "at real time": sim s per wall s and every rt factor sampled at least this
@@ -91,14 +93,14 @@ def summary(results: list[dict], loads: list[float]) -> dict:
     return out
 
 
-def readme_block(runs: dict[str, dict], sources: list[str] = ()) -> str:
-    """README's table from saved ``--json`` outputs ({label: output}): for each, a row over
+def doc_block(runs: dict[str, dict], sources: list[str] = (), doc: str = DOC) -> str:
+    """The block's table from saved ``--json`` outputs ({label: output}): for each, a row over
     every phase and one over the phases at real time; ``sources`` (the LABEL=JSON
-    arguments) are named in a comment, the command that rewrites it."""
+    arguments) are named in a comment, the command that rewrites ``doc``."""
     def ms(x):
         return "-" if x is None or math.isnan(x) else f"{1e3 * x:.0f}"
 
-    L = [START, "", "| measured | phases | changes of w2 | Bode chart drawn, median / p95 / max [ms] | "
+    L = ["| measured | phases | changes of w2 | Bode chart drawn, median / p95 / max [ms] | "
          "marker drawn, median / p95 / max [ms] | marker over 1 s | worker CPU per marker [ms] | "
          "sim s per wall s (slowest phase) | lowest rt factor | 1-min load average |",
          "|---|---|---|---|---|---|---|---|---|---|"]
@@ -114,21 +116,18 @@ def readme_block(runs: dict[str, dict], sources: list[str] = ()) -> str:
                      f"{'-' if sim is None else f'{sim:.3f}'} | {'-' if rt is None else f'{rt:.2f}'} | "
                      f"{lo:.1f}-{hi:.1f} |")
     if sources:
-        L += ["", "<!-- written by: python tools/measure_live_transparency.py --readme README.md "
+        L += ["", f"<!-- written by: python tools/measure_live_transparency.py --doc {doc} "
               + " ".join(f'"{x}"' for x in sources) + " -->"]
-    L += ["", END]
     return "\n".join(L)
 
 
-def write_readme(readme: str, sources: list[str]) -> None:
-    """Rewrite the block between START and END in ``readme`` from LABEL=JSON ``sources``."""
+def write_doc(doc: str, sources: list[str]) -> None:
+    """Rewrite the transparency-live block of the markdown file ``doc`` from LABEL=JSON ``sources``."""
     runs = {}
     for lab, path in (x.split("=", 1) for x in sources):
         with open(path) as f:
             runs[lab] = json.load(f)
-    text = open(readme).read()
-    i, j = text.index(START), text.index(END) + len(END)
-    open(readme, "w").write(text[:i] + readme_block(runs, sources) + text[j:])
+    blocks.replace_block(doc, BLOCK, doc_block(runs, sources, doc))
 
 
 def commit() -> str:
@@ -144,11 +143,11 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--readme", nargs="+", metavar=("README", "LABEL=JSON"),
-                    help="measure nothing: rewrite README's block from saved --json outputs")
+    ap.add_argument("--doc", "--readme", dest="doc", nargs="+", metavar=("DOC", "LABEL=JSON"),
+                    help=f"measure nothing: rewrite the block of DOC ({DOC}) from saved --json outputs")
     a = ap.parse_args()
-    if a.readme:
-        write_readme(a.readme[0], a.readme[1:])
+    if a.doc:
+        write_doc(a.doc[0], a.doc[1:])
         return 0
     out = {"commit": commit(), "load_average_before": os.getloadavg(), "cpus": os.cpu_count()}
     with contextlib.redirect_stdout(sys.stderr):  # viser's banner and notices

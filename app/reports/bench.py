@@ -25,6 +25,8 @@ import time
 
 import numpy as np
 
+from . import blocks
+
 _CHILD_JIT = """
 import time; t0 = time.perf_counter()
 import core
@@ -295,7 +297,7 @@ def _cpu_s(pid: int) -> float:
 
 class _CliCluster:
     """A scheduler and ``n`` workers started as `dask scheduler` / `dask worker` commands
-    (as the README deploys them), each in its own session, on 127.0.0.1, no dashboards;
+    (as docs/guide/studies.md deploys them), each in its own session, on 127.0.0.1, no dashboards;
     stopped, by their process ids, on exit."""
 
     def __init__(self, n: int, tmp: str):
@@ -508,7 +510,7 @@ def _print(r: dict) -> None:
 
 
 def markdown(r: dict, scaling: list[dict] | None = None) -> str:
-    """The README's performance figures, as markdown, from a ``yanksim bench --json``
+    """The bench block of docs/performance/bench.md, as markdown, from a ``yanksim bench --json``
     report (and optionally more study_scaling measurements): no number is copied by hand."""
     rows = ["| scenario | P [M steps/s] | PD [M steps/s] |", "|---|---|---|"]
     rate = r["steps_per_s"]
@@ -575,28 +577,26 @@ def markdown(r: dict, scaling: list[dict] | None = None) -> str:
     return "\n".join(out)
 
 
-README_MARKERS = ("<!-- bench:start -->", "<!-- bench:end -->")
+DOC = "docs/performance/bench.md"  # where the bench block lives (blocks.markers("bench"))
 
 
-def fill_readme(path: str, text: str) -> None:
-    """Replace the README's block between README_MARKERS with ``text``."""
-    with open(path) as f:
-        doc = f.read()
-    a, b = README_MARKERS
-    i, j = doc.index(a) + len(a), doc.index(b)
-    with open(path, "w") as f:
-        f.write(doc[:i] + "\n" + text + "\n" + doc[j:])
+def fill_doc(path: str, text: str) -> None:
+    """Replace the bench block of the markdown file ``path`` with ``text``
+    (:func:`app.reports.blocks.replace_block`)."""
+    blocks.replace_block(path, "bench", text)
 
 
 if __name__ == "__main__":
-    # python -m app.reports.bench BENCH.json [SCALING.json ...] [--readme README.md]: the README's
-    # performance markdown, printed or put between its markers
+    # python -m app.reports.bench BENCH.json [SCALING.json ...] [--doc docs/performance/bench.md]:
+    # the performance markdown, printed or put between the bench markers of that file
+    # (--readme FILE, its old name, does the same)
     args = sys.argv[1:]
-    readme = None
-    if "--readme" in args:
-        k = args.index("--readme")
-        readme = args[k + 1]
-        del args[k:k + 2]
+    doc = None
+    for opt in ("--doc", "--readme"):
+        if opt in args:
+            k = args.index(opt)
+            doc = args[k + 1]
+            del args[k:k + 2]
     with open(args[0]) as f:
         rep = json.load(f)
     more = []
@@ -604,7 +604,7 @@ if __name__ == "__main__":
         with open(path) as f:
             more += json.load(f)
     md = markdown(rep, more)
-    if readme:
-        fill_readme(readme, md)
+    if doc:
+        fill_doc(doc, md)
     else:
         print(md)

@@ -28,7 +28,7 @@ an older one (a signal; a Bode chart runs to its end, so a drag draws them). On 
 machine the marker's delay is that CPU time stretched: where the kernel shares the cores
 between sessions (Linux's autogroup), the niced worker gets what the server's session
 has left after the runner. tools/measure_live_transparency.py measures the delays and
-the worker's CPU (README, docs/measurements/live_transparency*.json).
+the worker's CPU (docs/performance/live.md, from docs/measurements/live_transparency*.json).
 
 :func:`add_transparency_tab` builds it into a :class:`app.gui.panel.Panel` (a tab beside the
 live charts) and chains its refresh into the panel's ``update_charts``: one line in the
