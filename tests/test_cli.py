@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 
 def yanksim(*args):
@@ -36,6 +37,7 @@ def test_bad_set_is_a_clear_error():
     assert p.returncode == 2 and "NAME=VALUE" in p.stderr
 
 
+@pytest.mark.slow  # the whole benchmark: about a minute
 def test_bench_json_has_the_figures():
     p = yanksim("bench", "--json", "--quick")
     assert p.returncode == 0, p.stderr

@@ -79,7 +79,8 @@ def _explicit_closed_loop(A, B, C, D, d):
     return np.block(blocks)
 
 
-@pytest.mark.parametrize("arch, d_expect", [("acceleration", 47), ("four-channel", 73)])
+@pytest.mark.parametrize("arch, d_expect", [("acceleration", 47),
+                                             pytest.param("four-channel", 73, marks=pytest.mark.slow)])
 def test_linear_critical_delay_agrees_with_an_explicit_delay_line(base, arch, d_expect):
     """The kernel's period Jacobian with the channel broken, closed through d explicit
     shift registers: its spectral radius crosses 1 between d_int - 1 and d_int of

@@ -220,6 +220,7 @@ def test_9_viser_refuses_other_sites_websockets_and_foreign_hosts(server):
 
 # -- 10: exports and recordings -------------------------------------------------------------
 @pytest.mark.server
+@pytest.mark.slow  # ten 30 s exports to a client that never reads
 def test_10_exports_to_a_client_that_never_reads_do_not_pile_up():
     srv = start_server("--scenario", "nail")
     socks = []

@@ -126,6 +126,7 @@ def test_cli_writes_the_plots_and_numbers(tmp_path):
     assert main(["transparency", "--set", "w2=-1", "--out", str(out)]) == 2  # refused by its rule
 
 
+@pytest.mark.slow  # nonlinear delay searches: about 40 s
 def test_zwidth_linear_critical_delay_matches_the_simulation():
     """One Z-width point: the linear critical delay of the acceleration PD loop on the steel
     wall within a period of the nonlinear simulation's first unstable delay, and a
