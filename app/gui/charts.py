@@ -11,7 +11,8 @@ and the force error, each on one unit, against time before now.
 - Every chart is decimated on the server to a min/max envelope of ``COLUMNS`` columns
   (core.analysis.envelope), so bandwidth is bounded and a 1 ms spike is never dropped; each
   update copies and decimates only the samples new since the last (measured: less
-  than half the CPU of copying and decimating the whole window each time).
+  than half the CPU of copying and decimating the whole window each time), read from
+  the charts' own cursor on the runner's tap (app.live.tap), with no command.
 - Axes: fixed width for the tick labels, the unit on each axis, time labelled.
   Double-click a chart (or "Reset chart zoom") to reset its zoom.
 """
@@ -26,6 +27,8 @@ import numpy as np
 import viser.uplot as uplot
 
 from core.analysis.envelope import RollingEnvelope
+
+from ..live.runner import COPY_PIECE  # the most samples one read copies (4 s at 10 kHz)
 
 CHART_CHANNELS = ("t", "x_m", "x_s", "target", "f_m", "f_s", "yank_m", "yank_s")
 CH = {c: i for i, c in enumerate(CHART_CHANNELS)}
@@ -98,7 +101,7 @@ def _axes(unit: str) -> tuple:
 
 class LiveCharts:
     """The live charts in one GUI container (a tab); ``update()`` redraws them from the
-    runner's recording (a copy through the command path)."""
+    runner's recording (their own cursor on its tap)."""
 
     def __init__(self, gui, container, runner, atomic=contextlib.nullcontext):
         self.gui, self.container, self.runner = gui, container, runner
@@ -108,7 +111,7 @@ class LiveCharts:
         self._built: tuple | None = None
         self._envs: dict[str, RollingEnvelope] = {}
         self._envs_T = 0.0
-        self._mark = None
+        self._cursor = runner.cursor(CHART_CHANNELS, TWIN_CHANNELS)
         self.build()
 
     def build(self) -> None:
@@ -124,6 +127,7 @@ class LiveCharts:
                                                  (-spec.min_span / 2, spec.min_span / 2))
         self._built = (twin, window)
         self._envs = {}  # drawn again from the recording
+        self._cursor.restart()
 
     def _chart(self, spec: ChartSpec, twin: bool, window: float, order: float, yr):
         series = [uplot.Series(label=label, stroke=colour, width=1.5, scale="y")
@@ -159,10 +163,10 @@ class LiveCharts:
             self.build()
         twin, window = self._built
         T = v.params.T_s
-        mark, fresh, data, tw = r.chart_samples(self._mark if self._envs else None, window,
-                                                CHART_CHANNELS, TWIN_CHANNELS if twin else None)
-        self._mark = mark
-        if fresh or self._envs_T != T:
+        got = self._cursor.read(min(int(round(window / T)), COPY_PIECE))
+        data, tw = got.main, got.twin
+        v = got.view or v  # the view these samples were published with
+        if got.fresh or not self._envs or self._envs_T != T:
             self._envs = {s.key: RollingEnvelope.over(len(s.series) + (1 if twin and s.twin_label else 0) + 1,
                                                       window, T, COLUMNS) for s in SPECS}
             self._envs_T = T

@@ -49,6 +49,7 @@ class ImpactView:
         self._twin_until: float | None = None  # the shown twin curve ends here [ms]; None: complete
         self._scenario = runner.view.scenario.name
         self._clear_requested = False
+        self._cursor = None  # its own cursor on the runner's tap, when no frame hands it samples
         self.scores: dict[str, list[StrikeScore]] = {}
         self.history: list[tuple[float, dict[str, StrikeScore]]] = []  # (onset, {mode: score}) per strike
         with container:
@@ -85,8 +86,8 @@ class ImpactView:
 
     def frame(self, t: np.ndarray | None = None, f_env: np.ndarray | None = None) -> None:
         """Look for new strikes in the newest samples (``t``, ``f_env``: those since the
-        last frame, as the viewer already copied them; None: copy them here); show and
-        score the due ones."""
+        last frame, as the viewer's frame read them from the runner's tap; None: read
+        them here, from the view's own cursor); show and score the due ones."""
         r = self.runner
         v = r.view
         if self._clear_requested or v.t < self._last_t or v.scenario.name != self._scenario:  # restarted
@@ -94,12 +95,12 @@ class ImpactView:
             self._scenario = v.scenario.name
             self.clear()
         if t is None or f_env is None:
-            new = r.samples(min(max(v.t - self._last_t, 0.0), 1.0) + 0.05, channels=("t", "f_env"))
-            keep = new[0] > self._last_t
-            t, f_env = new[0, keep], new[1, keep]
-        else:
-            keep = t > self._last_t
-            t, f_env = t[keep], f_env[keep]
+            if self._cursor is None:
+                self._cursor = r.cursor(("t", "f_env"))
+            new = self._cursor.read(int(round(1.05 / v.params.T_s))).main
+            t, f_env = new[0], new[1]
+        keep = t > self._last_t
+        t, f_env = t[keep], f_env[keep]
         if len(t):
             # the last sample seen goes first, so an onset at the seam counts
             tt, ff = np.r_[self._last_t, t], np.r_[self._last_f, f_env]

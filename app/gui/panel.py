@@ -10,12 +10,14 @@ pulled into the controls by :meth:`Panel.sync`, as programmatic updates
 (``event.client is None``), which the callbacks ignore.
 
 Folders added by other modules hook in with one call each at the end of
-``Panel.__init__`` (``add_channel_folder(self)``; a new one is built the same way and
-may chain into :meth:`sync` and :meth:`update_charts`).
+``Panel.__init__`` (``add_channel_folder(self)``), which registers the section
+(:meth:`Panel.add_section`, app.gui.frame.Section): the panel calls its ``on_frame``
+once a frame and its ``sync`` with its own. Nothing is patched.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import io
 import logging
@@ -35,6 +37,7 @@ from ..web.viser_guard import guard_of
 from .callbacks import user_action
 from .charts import LiveCharts
 from .experiments import PRESETS, apply_preset, load_results, verdict_text
+from .frame import Frame, Section
 from .impact import ImpactView
 from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .scene import fit_camera
@@ -269,6 +272,8 @@ class Panel:
         gui = server.gui
         self._seen_version = -1
         self._frame = 0
+        self.sections: list[Section] = []  # called once a frame, in the order added
+        self.section_errors = 0
         self._speed_shown = v.speed
         self._export_s = 10.0
         gui.configure_theme(control_layout="fixed", control_width="medium", dark_mode=True,
@@ -359,13 +364,35 @@ class Panel:
         """The live charts' handles by key."""
         return self.live.handles
 
-    def update_charts(self, t: np.ndarray | None = None, f_env: np.ndarray | None = None) -> None:
-        """Redraw the charts (every other frame: half the bytes) and the impact view
-        (``t``, ``f_env``: the samples since the last frame, if the caller has them)."""
-        self._frame += 1
-        self.impact.frame(t, f_env)
+    def add_section(self, section: Section) -> Section:
+        """Register ``section`` (anything with ``on_frame(frame)`` and ``sync(force)``):
+        called once a frame after the panel's own charts, and synced with the panel."""
+        self.sections.append(section)
+        return section
+
+    def on_frame(self, frame: Frame) -> None:
+        """One frame (the viewer's frame thread): pull changes into the controls, then
+        redraw the charts and every section."""
+        self.sync()
+        self.update_charts(frame=frame)
+
+    def update_charts(self, t: np.ndarray | None = None, f_env: np.ndarray | None = None,
+                      frame: Frame | None = None) -> None:
+        """Redraw the charts (every other frame: half the bytes), the impact view and the
+        sections (``frame``, or ``t``, ``f_env``: the samples since the last frame, if
+        the caller has them)."""
+        self._frame += 1  # the panel numbers the frames (the live charts redraw on even ones)
+        frame = (Frame(self._frame, self.runner.view, t, f_env) if frame is None
+                 else dataclasses.replace(frame, index=self._frame))
+        self.impact.frame(frame.t, frame.f_env)
         if self._frame % 2 == 0:
             self.live.update()
+        for section in self.sections:
+            try:
+                section.on_frame(frame)
+            except Exception:  # one section must never stop the frame
+                self.section_errors += 1
+                log.exception("panel section %s failed", type(section).__name__)
 
     # -- callbacks -----------------------------------------------------------------------
     def _refuse(self, client, err: Exception) -> None:
@@ -476,7 +503,13 @@ class Panel:
 
     # -- pull state into the controls ----------------------------------------------------
     def sync(self, force: bool = False) -> None:
-        """Pull changes made elsewhere (API, other tabs) into the controls, and the status."""
+        """Pull changes made elsewhere (API, other tabs) into the controls, the sections'
+        and the status."""
+        self._sync_controls(force)
+        for section in self.sections:
+            section.sync(force)
+
+    def _sync_controls(self, force: bool) -> None:
         v = self.runner.view
         if not force and v.version == self._seen_version:
             if self._frame % 5 == 0:  # the status at 5 Hz: a markdown update is a message

@@ -1,11 +1,12 @@
 """The viser side: the scene and the panel, refreshed from the runner at screen rate.
 
-One thread publishes at ``fps``: it reads the runner's latest snapshot and the newest
-samples (a copy, through the command path), moves the scene, redraws the charts and
-pulls changes made elsewhere into the controls. The master's handle is dragged along
-the rail: the drag's pointer is projected onto the x axis and becomes the hand target,
-through the runner's command path like every other change. Two users dragging at
-once: the latest update wins.
+One thread publishes at ``fps``: it reads the samples new since its last frame from
+its cursor on the runner's tap (app.live.tap: no command) and the view published
+with them, moves the scene, and hands the panel one :class:`~app.gui.frame.Frame`
+(controls, charts, and every section's ``on_frame``). The master's handle is dragged
+along the rail: the drag's pointer is projected onto the x axis and becomes the hand
+target, through the runner's command path like every other change. Two users dragging
+at once: the latest update wins.
 
 viser's websocket port answers the same Host/Origin policy as the API
 (:mod:`app.web.hosts`), caps its connections (:mod:`app.web.connections`), serves the site
@@ -36,6 +37,7 @@ from ..resources import STATIC
 from ..web.connections import HEAD_TIMEOUT_S, guarded_websocket_connection
 from ..web.hosts import HostPolicy
 from .downloads import pending_download_bytes
+from .frame import Frame
 from .inputs import parse_number
 from .panel import EXPORT_PATH, Panel
 from .scene import Scene, W, fit_camera
@@ -43,6 +45,7 @@ from .scene import Scene, W, fit_camera
 log = logging.getLogger("yanksim.viewer")
 FRAME_CHANNELS = ("t", "f_env")  # what a frame reads of the new samples
 I_T, I_FENV = 0, 1
+FRAME_READ_S = 1.0  # the most of them one frame reads (a frame thread that stalled longer skips the rest)
 FAVICON = STATIC / "favicon.ico"
 CLIENT_PATCH = FAVICON.parent / "viser_patch.js"  # inlined into viser's client page
 CLOSE_TIMEOUT_S = 0.5  # a websocket close handshake never waits longer than this
@@ -177,7 +180,7 @@ class Viewer:
         self.errors = 0
         self._env = v.scenario.environment
         self._fault_seen = ""
-        self._last_t = -1.0
+        self._cursor = runner.cursor(FRAME_CHANNELS)
         self._last_fenv = 0.0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -291,16 +294,11 @@ class Viewer:
     def frame(self) -> None:
         """One refresh: scene, controls, charts, and a notification for a new fault."""
         r = self.runner
-        v = r.view
+        got = self._cursor.read(int(round(FRAME_READ_S / r.view.params.T_s)))  # new since the last frame
+        v = got.view or r.view  # the view published with them
+        new = got.main
         s, twin, params, fault = v.state, v.twin_state, v.params, v.fault
         env = v.scenario.environment
-        # the samples since the last frame (a little more, then cut at the last one seen)
-        new = r.samples(max(params.T_s, v.t - self._last_t) + 0.1 if v.t >= self._last_t else v.t + 0.1,
-                        channels=FRAME_CHANNELS)
-        if new.shape[1] and new[I_T, -1] >= self._last_t:
-            new = new[:, new[I_T] > self._last_t]
-        if new.shape[1]:
-            self._last_t = float(new[I_T, -1])
         self.scene.build_environment(env, params)  # a no-op unless the environment changed
         fe = np.r_[self._last_fenv, new[I_FENV]]
         self._last_fenv = fe[-1]
@@ -311,8 +309,7 @@ class Viewer:
             return  # never draw a non-finite state (the guard resets the run)
         self.scene.update(s, time.monotonic(), impact, twin, params, operator=v.operator,
                           robot_x=v.robot_x, twin_mode="P" if v.force_control == "PD" else "PD")
-        self.panel.sync()
-        self.panel.update_charts(new[I_T], new[I_FENV])
+        self.panel.on_frame(Frame(self.frames + 1, v, new[I_T], new[I_FENV], got.behind))
         if fault and fault != self._fault_seen:
             for c in self.server.get_clients().values():
                 c.add_notification("Divergence guard", fault, color="yellow", auto_close_seconds=8.0)

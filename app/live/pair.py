@@ -30,8 +30,8 @@ import core
 from core.input_log import InputRecorder
 from core.params import FORCE_CONTROL_MODES
 
-from .ring import Ring
 from .stats import RateLimitedLog
+from .tap import Tap
 
 log = logging.getLogger("yanksim.runner")
 
@@ -167,10 +167,10 @@ class SimPair:
         self.twin: core.Simulation | None = None
         self.twin_spec = TwinSpec()
         capacity = int(round((record_seconds + RING_MARGIN_S) / LIVE_PERIOD_MIN_S))
-        channels = len(core.CHANNELS)
-        self.ring, self.twin_ring = Ring(channels, capacity), Ring(channels, capacity)
-        self._written = {False: 0, True: 0}  # samples appended to each ring since it was cleared
-        self.epoch = 0  # bumped whenever the rings are cleared
+        # the recording: both rings, what was written to them and the epoch live in the tap,
+        # which screen-rate readers read under its lock (app.live.tap)
+        self.tap = Tap(len(core.CHANNELS), capacity)
+        self.ring, self.twin_ring = self.tap.ring, self.tap.twin_ring
         self.mode_switches: collections.deque = collections.deque(maxlen=MODE_SWITCHES_KEPT)
         self.fault = ""
         self.faults = 0
@@ -318,9 +318,7 @@ class SimPair:
             twin = core.Simulation(self.twin_spec.params(p), self.main.scenario, buffer=self.chunk_cap + 1)
             twin.set_operator(self.main.operator)
             twin.restore(self.main.snapshot())  # same state, other mode: they part from here
-            self.twin_ring.clear()
-            self._written[True] = 0
-            self.epoch += 1
+            self.tap.clear(twin_only=True)
             self.twin = twin
         elif not on:
             self.twin = None
@@ -333,15 +331,16 @@ class SimPair:
         self._clear_rings()
         self.mode_switches.clear()
 
+    @property
+    def epoch(self) -> int:
+        """Bumped whenever the rings are cleared (a restart, the twin started again)."""
+        return self.tap.epoch
+
     def _clear_rings(self) -> None:
-        self.ring.clear()
-        self.twin_ring.clear()
-        self._written = {False: 0, True: 0}
-        self.epoch += 1
+        self.tap.clear()
 
     def _append(self, twin: bool, block: np.ndarray) -> None:
-        (self.twin_ring if twin else self.ring).append(block)
-        self._written[twin] += block.shape[1]
+        self.tap.append(twin, block)
 
     # -- running ----------------------------------------------------------------------------
     def sims(self) -> list[core.Simulation]:
@@ -447,14 +446,14 @@ class SimPair:
         """(epoch, samples written, samples held, T_s) of a ring: where a copy in pieces
         (:meth:`piece`) starts."""
         ring = self.twin_ring if twin else self.ring
-        return self.epoch, self._written[twin], ring.count, self.main.params.T_s
+        return self.epoch, self.tap.written[twin], ring.count, self.main.params.T_s
 
     def piece(self, twin: bool, epoch: int, start: int, n: int, rows=slice(None)) -> np.ndarray | None:
         """A copy of samples ``start`` to ``start + n`` (counted from the ring's clearing,
         as :meth:`mark` tells) of channel ``rows`` (indices into core.CHANNELS, default
         all); None if the rings were cleared since or it was overwritten."""
         ring = self.twin_ring if twin else self.ring
-        back = self._written[twin] - start
+        back = self.tap.written[twin] - start
         if epoch != self.epoch or back > ring.count or n > back or n <= 0:
             return None
         i = (ring.head - back) % ring.capacity

@@ -8,11 +8,14 @@ The parts, one job each:
   the recovery from faults and exceptions;
 - :class:`~app.live.commands.CommandQueue`: changes from any thread, applied in order
   between chunks by the runner thread;
-- :class:`~app.live.stats.Stats`: timing figures, published frozen.
+- :class:`~app.live.stats.Stats`: timing figures, published frozen;
+- :class:`~app.live.tap.Tap`: the recording, which the runner fills chunk by chunk and
+  publishes with its view; screen-rate readers read it from their own cursors
+  (:meth:`Runner.cursor`) without a command.
 
-Nothing is shared between threads except through the command queue and the immutable
-:class:`RunnerView` the runner publishes after every wake-up and every command. A
-caller whose command has returned sees its effect in :attr:`Runner.view`.
+Nothing is shared between threads except through the command queue, the tap and the
+immutable :class:`RunnerView` the runner publishes after every wake-up and every
+command. A caller whose command has returned sees its effect in :attr:`Runner.view`.
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from .commands import CommandQueue
 from .pacer import Pacer
 from .pair import OPERATOR_KINDS, SimPair, TwinSpec
 from .stats import ErrorCount, RateLimitedLog, Stats, StatsSnapshot
+from .tap import Cursor
 
 log = logging.getLogger("yanksim.runner")
 
@@ -290,39 +294,6 @@ class Runner:
             k -= m
         return out[:, k:]
 
-    def chart_samples(self, since: tuple[int, int] | None, seconds: float, channels: tuple[str, ...],
-                      twin_channels: tuple[str, ...] | None = None):
-        """For a chart that keeps what it drew: the main run's ``channels`` written after
-        ``since`` (a mark this returned) and the twin's ``twin_channels`` at the same
-        steps (None: not asked, or no twin), copied in one command so they line up.
-
-        Returns (mark, fresh, main, twin). ``fresh``: the caller starts over, since
-        ``since`` is None, the run restarted or the twin changed (another epoch), or more
-        than ``seconds`` or COPY_PIECE samples were written since; ``main`` then holds the
-        newest ``seconds`` (at most COPY_PIECE samples). The twin's block may be shorter
-        than the main's when the twin started later (its newest samples, aligned at the
-        end)."""
-        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
-            raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
-        rows = [core.CHANNELS.index(c) for c in channels]
-        trows = [core.CHANNELS.index(c) for c in twin_channels] if twin_channels else None
-
-        def take(pair: SimPair):
-            epoch, end, held, T = pair.mark(False)
-            cap = min(held, int(round(seconds / T)), COPY_PIECE)
-            n = end - since[1] if since is not None and since[0] == epoch else -1
-            fresh = not 0 <= n <= cap
-            if fresh:
-                n = cap
-            main = pair.piece(False, epoch, end - n, n, rows) if n else np.empty((len(rows), 0))
-            twin = None
-            if trows is not None and pair.twin is not None:
-                _, t_end, t_held, _ = pair.mark(True)
-                m = min(n, t_held)
-                twin = pair.piece(True, epoch, t_end - m, m, trows) if m else np.empty((len(trows), 0))
-            return (epoch, end), fresh, main, twin
-        return self.command(take, changes=False)
-
     def input_log(self, seconds: float) -> dict:
         """The input log (core.replay) reaching at least ``seconds`` back, or to the last
         reset: a state checkpoint and every input since, each at the control step the
@@ -388,7 +359,15 @@ class Runner:
             robot_x=sim.robot_x)
 
     def _publish(self) -> None:
-        self.view = self._build_view()  # one reference assignment: readers see old or new
+        view = self._build_view()
+        self.view = view  # one reference assignment: readers see old or new
+        self._pair.tap.publish(view, self._pair.twin is not None)  # the samples up to it, with it
+
+    def cursor(self, channels: tuple[str, ...] | None = None,
+               twin_channels: tuple[str, ...] | None = None) -> Cursor:
+        """A reader's own cursor on the recording (app.live.tap): ``read(limit)`` once a
+        frame returns the samples published since its last read, with no command."""
+        return self._pair.tap.cursor(channels, twin_channels)
 
     def _loop(self) -> None:
         wake = self._commands.wake

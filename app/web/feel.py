@@ -19,6 +19,9 @@ it (``static/feel.js``):
 - ``t``, ``mode``, ``contact``, ``x_m`` (the master's position [m], where a gamepad
   takes over from) and ``rail`` (the master's travel [m], what a target may be).
 
+Each feed reads the samples from its own cursor on the runner's tap (app.live.tap):
+no command, nothing copied but its four channels since its last message.
+
 Page to server: ``{"target_m": x}`` (the gamepad's stick or trigger, at the browser's
 frame rate, through the same command path as the mouse). A refused target gets
 ``{"error": "..."}`` back and changes nothing.
@@ -37,11 +40,9 @@ import numpy as np
 # at module level: FastAPI resolves the handler's annotation in this module's namespace
 from fastapi import WebSocket, WebSocketDisconnect
 
-import core
-
 log = logging.getLogger("yanksim.feel")
 FEED_HZ = 60.0
-MAX_CLIENTS = 8  # feeds at once (each copies samples at FEED_HZ): a ninth is refused
+MAX_CLIENTS = 8  # feeds at once (each reads samples at FEED_HZ): a ninth is refused
 FEEL_MAX_MESSAGE = 1024  # bytes a page's message may have: larger ones close the feed (1009) as
                          # they arrive, before they are buffered (uvicorn's ws_max_size, app.server)
 FEEL_PING_S = 2.0  # a feed that does not answer a ping within this is dropped (it stopped reading)
@@ -49,7 +50,9 @@ SEND_TIMEOUT_S = 1.0  # a message not taken by the client within this drops the 
 CLOSE_UNSUPPORTED = 1003  # a binary frame: the feed speaks JSON text only
 WATCH_S = 0.004  # how often the feed looks for a contact onset (the runner's chunk period)
 HUM_WINDOW_S = 0.3
-CH = {c: i for i, c in enumerate(core.CHANNELS)}
+READ_S = 1.0  # the most one message reads (a feed that stalled longer skips the rest)
+FEEL_CHANNELS = ("t", "f_env", "yank_s", "f_s")  # what a feed reads of the samples
+CH = {c: i for i, c in enumerate(FEEL_CHANNELS)}
 _TOUCH_N = 1e-9  # true force above which the slave touches
 
 
@@ -67,18 +70,22 @@ def hum_frequency(t: np.ndarray, f_s: np.ndarray, f_env: np.ndarray) -> float:
 
 class FeelFeed:
     """Turns the runner's full-rate samples into feel messages (one per call to
-    :meth:`message`); reads only the samples new since the previous call and keeps the
-    last ``HUM_WINDOW_S`` of them for the hum."""
+    :meth:`message`); reads only the samples new since the previous call (its own
+    cursor on the runner's tap) and keeps the last ``HUM_WINDOW_S`` of them for the hum."""
 
     def __init__(self, runner):
         self.runner = runner
+        self._cursor = runner.cursor(FEEL_CHANNELS)
         self._t_last = -math.inf
         self._touch_last = False
         self._tail = np.empty((3, 0))  # t, f_s, f_env of the last HUM_WINDOW_S
 
     def message(self) -> dict:
         """The next message: what happened since the previous one."""
-        view = self.runner.view
+        T = self.runner.view.params.T_s
+        first = not math.isfinite(self._t_last)
+        got = self._cursor.read(int(round((HUM_WINDOW_S if first else READ_S) / T)))
+        view = got.view or self.runner.view  # the view published with these samples
         now_wall = time.time()
         # the wall clock at which the simulation was due at view.state's time: the view's
         # age (the runner clock is monotonic) and the pacer's drift, not "now"
@@ -93,8 +100,7 @@ class FeelFeed:
                "f_max": 0.0, "contact": False, "impacts": [], "hum_hz": 0.0, "wall_ms": 1e3 * now_wall}
         if t_now < self._t_last:  # the run restarted (reset, scenario): start over
             self._t_last, self._touch_last, self._tail = -math.inf, False, np.empty((3, 0))
-        since = t_now - self._t_last + 2 * T if math.isfinite(self._t_last) else HUM_WINDOW_S
-        data = self.runner.samples(min(1.0, since))
+        data = got.main
         if data.shape[1] == 0:
             return msg
         new = data[:, data[CH["t"]] > self._t_last]
@@ -184,7 +190,7 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
                     if due <= now:  # behind by more than a period (a stall): no burst to catch up
                         due = now + period
                 try:
-                    msg = await asyncio.to_thread(feed.message)
+                    msg = feed.message()  # a bounded read of the tap: no waiting for the runner
                 except Exception:  # a bug here must not silently end the feed: say it, go on
                     log.exception("feel message failed")
                     await asyncio.sleep(1.0)

@@ -2,9 +2,10 @@
 bilateral architecture and the passivity controller, live (core.params.ChannelParams),
 and a chart of the passivity observer (``channel_energy``).
 
-:func:`add_channel_folder` builds it into a :class:`app.gui.panel.Panel` and chains its
-refresh into the panel's (``sync`` and ``update_charts``, which the viewer calls at
-frame rate), so the panel needs one line to have it. Every change goes through
+:func:`add_channel_folder` builds it into a :class:`app.gui.panel.Panel` and registers it
+as a section (app.gui.frame: the panel calls its ``on_frame`` once a frame, its
+``sync`` with its own), so the panel needs one line to have it. The observer chart
+reads the runner's tap from its own cursor (app.live.tap), no command. Every change goes through
 ``Runner.set_params``, the one command path: a refused value (a wave channel on an
 architecture that cannot carry it, a delay beyond the buffer) raises a notification to
 that user and the control springs back.
@@ -20,9 +21,11 @@ import viser.uplot as uplot
 import core
 from core.analysis.envelope import RollingEnvelope
 
+from ...live.runner import COPY_PIECE
 from ...web.viser_guard import guard_of
 from ..callbacks import user_action
 from ..charts import AXIS_PX, PADDING, y_range
+from ..frame import Frame, Section
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
@@ -36,14 +39,15 @@ _PCT = (lambda v: float(v) * 1e-2, lambda s: round(s * 1e2, 3))
 _SAME = (float, float)
 
 
-class ChannelFolder:
+class ChannelFolder(Section):
     """The controls and the observer chart; see the module docstring."""
 
     def __init__(self, panel):
         self.panel = panel
         server, runner = panel.server, panel.runner
         self.runner = runner
-        self._frame, self._mark, self._env, self._env_T = 0, None, None, 0.0
+        self._cursor = runner.cursor(CHART_CHANNELS)
+        self._env, self._env_T = None, 0.0
         gui = server.gui
         ch = runner.view.params.channel
         # last in the panel, after the controls that exist before it
@@ -131,18 +135,18 @@ class ChannelFolder:
             sc["y"] = uplot.Scale(range=(float(yr[0]), float(yr[1])))
         return sc
 
+    def on_frame(self, frame: Frame) -> None:
+        """Redraw the observer chart at the live charts' rate (every other frame)."""
+        if frame.index % 2 == 0:
+            self.update()
+
     def update(self) -> None:
-        """Redraw the observer chart from the samples new since the last redraw (at the
-        live charts' rate: every other frame)."""
-        self._frame += 1
-        if self._frame % 2:
-            return
-        r = self.runner
-        T = r.view.params.T_s
-        mark, fresh, data, _ = r.chart_samples(self._mark if self._env is not None else None, WINDOW_S,
-                                               CHART_CHANNELS)
-        self._mark = mark
-        if fresh or self._env is None or self._env_T != T:
+        """Redraw the observer chart from the samples new since the last redraw (read from
+        its own cursor: at most the window, the newest, when it fell behind)."""
+        T = self.runner.view.params.T_s
+        got = self._cursor.read(min(int(round(WINDOW_S / T)), COPY_PIECE))
+        data = got.main
+        if got.fresh or self._env is None or self._env_T != T:
             self._env, self._env_T = RollingEnvelope.over(1, WINDOW_S, T, COLUMNS), T
         if data.shape[1]:
             self._env.add(int(round(data[0, 0] / T)), data[0], data[1:2])
@@ -158,18 +162,5 @@ class ChannelFolder:
 
 
 def add_channel_folder(panel) -> ChannelFolder:
-    """Add the Channel folder to ``panel`` (an app.gui.panel.Panel) and chain its refresh into
-    the panel's sync and update_charts."""
-    folder = ChannelFolder(panel)
-    sync, charts = panel.sync, panel.update_charts
-
-    def sync_both(force: bool = False) -> None:
-        sync(force)
-        folder.sync(force)
-
-    def charts_both(*args) -> None:
-        charts(*args)
-        folder.update()
-
-    panel.sync, panel.update_charts = sync_both, charts_both
-    return folder
+    """Add the Channel folder to ``panel`` (an app.gui.panel.Panel) as one of its sections."""
+    return panel.add_section(ChannelFolder(panel))

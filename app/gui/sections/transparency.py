@@ -31,7 +31,7 @@ has left after the runner. tools/measure_live_transparency.py measures the delay
 the worker's CPU (README, docs/measurements/live_transparency*.json).
 
 :func:`add_transparency_tab` builds it into a :class:`app.gui.panel.Panel` (a tab beside the
-live charts) and chains its refresh into the panel's ``update_charts``: one line in the
+live charts) and registers it as a section (its refresh once a frame): one line in the
 panel.
 """
 
@@ -479,18 +479,15 @@ class TransparencyTab:
             self.atlas_md.content = atlas_text(a, passive)
 
 
+    def on_frame(self, frame) -> None:
+        """The panel's frame (app.gui.frame.Section): :meth:`update`."""
+        self.update()
+
+    def sync(self, force: bool = False) -> None:
+        """Nothing to pull: the tab has no controls."""
+
+
 def add_transparency_tab(panel) -> TransparencyTab:
-    """Add the Transparency tab to ``panel`` (an app.gui.panel.Panel) and chain its refresh
-    into the panel's update_charts."""
-    tab = TransparencyTab(panel)
-    charts = panel.update_charts
-
-    def charts_and_transparency(*args, **kwargs) -> None:
-        charts(*args, **kwargs)
-        try:
-            tab.update()
-        except Exception:  # a chart must never stop the frame
-            log.exception("transparency tab failed")
-
-    panel.update_charts = charts_and_transparency
-    return tab
+    """Add the Transparency tab to ``panel`` (an app.gui.panel.Panel) as one of its
+    sections (its refresh once a frame; a failure is logged, never stops the frame)."""
+    return panel.add_section(TransparencyTab(panel))
