@@ -1,9 +1,15 @@
-"""The sample tap (app.live.tap): every cursor sees every published sample once, a slow
-one gets a bounded read that says it fell behind, a restart starts cursors over."""
+"""The sample tap (app.live.tap) and the posted hand target (Runner.post_operator_target):
+every cursor sees every published sample once, a slow one gets a bounded read that says it
+fell behind, a restart starts cursors over; a drag's target is posted without waiting for
+the runner's chunk, and of a burst the newest is the one applied, once."""
 
 from __future__ import annotations
 
+import threading
+import time
+
 import numpy as np
+import pytest
 
 import core
 from app.live.runner import Runner
@@ -103,3 +109,61 @@ def test_a_cursor_on_the_runner_reads_each_sample_once_with_the_view_it_came_wit
         assert got.view is r.view and got.main[0, -1] == got.view.state["t"]
     T = r.view.params.T_s
     assert np.allclose(np.diff(ts), T) and len(ts) == r.view.steps
+
+
+def test_a_posted_target_never_waits_for_the_chunk_and_the_newest_of_a_burst_is_applied_once():
+    r = Runner(scenario="free")
+    r.start()
+    try:
+        inside, release = threading.Event(), threading.Event()
+        real_advance, applied = r._pair.advance, []
+        real_target = r._pair.set_operator_target
+
+        def held_advance(n):
+            if not release.is_set():
+                inside.set()
+                release.wait(5.0)  # the runner thread sits inside a chunk
+            return real_advance(n)
+
+        def counted(x):
+            applied.append(x)
+            return real_target(x)
+        r._pair.set_operator_target = counted
+        r._pair.advance = held_advance
+        assert inside.wait(5.0)
+        targets = np.linspace(0.001, 0.02, 100)
+        worst = 0.0
+        for x in targets:
+            t0 = time.perf_counter()
+            r.post_operator_target(float(x))
+            worst = max(worst, time.perf_counter() - t0)
+        assert worst < 0.005, f"a post waited {1e3 * worst:.1f} ms for the runner"
+        with pytest.raises(ValueError, match="target_m"):  # still checked when posted
+            r.post_operator_target(1.0)
+        assert applied == []  # nothing applied while the chunk runs
+        release.set()
+        deadline = time.monotonic() + 5.0
+        while r.view.state["target"] != pytest.approx(targets[-1], abs=1e-6) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert r.view.state["target"] == pytest.approx(targets[-1], abs=1e-6)
+        assert applied == [pytest.approx(targets[-1])]  # one application: the newest
+        assert r.view.operator == "hand"
+    finally:
+        release.set()
+        r.stop()
+
+
+def test_a_posted_target_takes_over_from_a_button_without_a_thread():
+    clock = [100.0]
+    r = Runner(scenario="free", clock=lambda: clock[0])
+    r._pacer.rebase()
+    r.set_operator("robot")
+    r.post_operator_target(0.01)
+    assert r.view.operator == "robot"  # posted, not applied: no thread yet
+    clock[0] += 0.004
+    r.tick()
+    assert r.view.operator == "hand" and r.targets_applied == 1
+    for _ in range(100):  # the hand's ghost moves to it
+        clock[0] += 0.004
+        r.tick()
+    assert r.view.state["target"] == pytest.approx(0.01, abs=1e-6) and r.targets_applied == 1

@@ -5,8 +5,9 @@ its cursor on the runner's tap (app.live.tap: no command) and the view published
 with them, moves the scene, and hands the panel one :class:`~app.gui.frame.Frame`
 (controls, charts, and every section's ``on_frame``). The master's handle is dragged
 along the rail: the drag's pointer is projected onto the x axis and becomes the hand
-target, through the runner's command path like every other change. Two users dragging
-at once: the latest update wins.
+target, posted to the runner without waiting (``Runner.post_operator_target``: viser's
+event loop never waits for a chunk; of a burst between two chunks the newest is
+applied). Two users dragging at once: the latest update wins.
 
 viser's websocket port answers the same Host/Origin policy as the API
 (:mod:`app.web.hosts`), caps its connections (:mod:`app.web.connections`), serves the site
@@ -283,7 +284,7 @@ class Viewer:
                 grabs[event.client_id] = (px, self.runner.view.state["x_m"])
             p0, x0 = grabs[event.client_id]
             # the hand moves as much as the pointer did: grabbing off-centre causes no jump
-            self.runner.set_operator_target(float(np.clip(x0 + (px - p0) / W, lo, hi)))
+            self.runner.post_operator_target(float(np.clip(x0 + (px - p0) / W, lo, hi)))
             if event.phase == "end":
                 grabs.pop(event.client_id, None)
 

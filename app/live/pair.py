@@ -55,6 +55,24 @@ def other_mode(mode: str) -> str:
 SAME = "same"
 
 
+def checked_target(x_m, params) -> float:
+    """``x_m`` as a hand target [m] for runs with ``params`` (each a core.SimParams):
+    a finite number within every master's travel, else ValueError naming the rule."""
+    if isinstance(x_m, bool) or not isinstance(x_m, (int, float)):
+        raise ValueError(f"target_m={x_m!r}: must be a number")
+    try:
+        x = float(x_m)
+    except OverflowError:
+        x = math.inf
+    for p in params:
+        lo, hi = p.master.x_min_m, p.master.x_max_m
+        if not (math.isfinite(x) and lo <= x <= hi):
+            shown = x_m if isinstance(x_m, float) or abs(x_m) < 10 ** 30 else f"{x:g}"
+            raise ValueError(f"target_m={shown!r}: must be finite and within the master's travel "
+                             f"[{lo}, {hi}] m; nothing changed")
+    return x
+
+
 @dataclass(frozen=True)
 class TwinSpec:
     """How the compare twin differs from the run the user drives, on the same hand input.
@@ -249,18 +267,7 @@ class SimPair:
     def set_operator_target(self, x_m: float) -> None:
         """The hand's target for both runs; grabbing the handle takes over from a button.
         A target refused by either run changes nothing: who acts stays who it was."""
-        if isinstance(x_m, bool) or not isinstance(x_m, (int, float)):
-            raise ValueError(f"target_m={x_m!r}: must be a number")
-        try:
-            x = float(x_m)
-        except OverflowError:
-            x = math.inf
-        for s in self.sims():  # every check first, then every change
-            lo, hi = s.params.master.x_min_m, s.params.master.x_max_m
-            if not (math.isfinite(x) and lo <= x <= hi):
-                shown = x_m if isinstance(x_m, float) or abs(x_m) < 10 ** 30 else f"{x:g}"
-                raise ValueError(f"target_m={shown!r}: must be finite and within the master's travel "
-                                 f"[{lo}, {hi}] m; nothing changed")
+        x = checked_target(x_m, [s.params for s in self.sims()])  # every check first, then every change
         for s in self.sims():
             if s.operator != "hand":
                 s.set_operator("hand")

@@ -13,9 +13,12 @@ The parts, one job each:
   publishes with its view; screen-rate readers read it from their own cursors
   (:meth:`Runner.cursor`) without a command.
 
-Nothing is shared between threads except through the command queue, the tap and the
-immutable :class:`RunnerView` the runner publishes after every wake-up and every
-command. A caller whose command has returned sees its effect in :attr:`Runner.view`.
+Nothing is shared between threads except through the command queue, the tap, the
+hand-target slot and the immutable :class:`RunnerView` the runner publishes after every
+wake-up and every command. A caller whose command has returned sees its effect in
+:attr:`Runner.view`. The hand target of a drag is posted, not commanded
+(:meth:`Runner.post_operator_target`): it waits for nothing, and only the newest posted
+before a chunk is applied, at its start.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from core.params import FORCE_CONTROL_MODES
 
 from .commands import CommandQueue
 from .pacer import Pacer
-from .pair import OPERATOR_KINDS, SimPair, TwinSpec
+from .pair import OPERATOR_KINDS, SimPair, TwinSpec, checked_target
 from .stats import ErrorCount, RateLimitedLog, Stats, StatsSnapshot
 from .tap import Cursor
 
@@ -112,7 +115,11 @@ class Runner:
         self._probe_lock = threading.Lock()  # divergence probes, one at a time (off the runner)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._target_lock = threading.Lock()  # held only to swap the slot, never across a chunk
+        self._target_slot: float | None = None  # the newest posted hand target, not yet applied
+        self.targets_applied = 0  # posted targets applied (a burst between two chunks counts once)
         self.view: RunnerView = self._build_view()
+        self._pair.tap.publish(self.view, False)
 
     # -- the command path (any thread) ---------------------------------------------------
     def command(self, fn: Callable[[SimPair], Any], timeout: float = COMMAND_TIMEOUT_S,
@@ -182,8 +189,39 @@ class Runner:
                      if pair.main.force_control != mode else None)
 
     def set_operator_target(self, x_m: float) -> None:
-        """Where the hand pulls the master [m]; takes over from the operator buttons."""
+        """Where the hand pulls the master [m]; takes over from the operator buttons.
+        Waits until it is applied (the API's answer says so); a drag posts instead."""
         self.command(lambda pair: pair.set_operator_target(x_m))
+
+    def post_operator_target(self, x_m: float) -> None:
+        """Where the hand pulls the master [m], without waiting: the target is checked
+        (ValueError, as :meth:`set_operator_target`, against the parameters in force) and
+        put in a one-target slot, which the runner empties at the start of its next
+        wake-up. Latest wins: of a burst posted between two chunks only the newest is
+        applied. For the drag and the gamepad, on event loops that must never wait for
+        the runner's chunk."""
+        x = checked_target(x_m, [self.view.params])
+        with self._target_lock:
+            self._target_slot = x  # without a thread (tests): applied by the next tick()
+
+    def _apply_posted_target(self) -> None:
+        """The newest posted target, if any, applied (runner thread, between chunks)."""
+        if self._target_slot is None:
+            return
+        with self._target_lock:
+            x, self._target_slot = self._target_slot, None
+        if x is None:
+            return
+        pair = self._pair
+        takes_over = any(s.operator != "hand" for s in pair.sims())
+        try:
+            pair.set_operator_target(x)
+        except ValueError:  # the parameters changed since it was checked: dropped
+            self._error_log.warning("posted hand target %r refused", x, exc_info=True)
+            return
+        self.targets_applied += 1
+        if takes_over:  # who acts changed: viewers refresh their controls
+            self._version += 1
 
     def set_operator(self, kind: str) -> None:
         """Who acts on the master (one of OPERATOR_KINDS), tried on a copy first."""
@@ -316,6 +354,7 @@ class Runner:
         gap = self._stats.wake(now)
         if gap > self.late_threshold_s:
             self._late_log.warning("late chunk: %.0f ms since the previous wake-up (caught up)", 1e3 * gap)
+        self._apply_posted_target()
         self._commands.drain(self._publish)
         pair, pacer = self._pair, self._pacer
         owed = pacer.owed(now)
@@ -377,6 +416,7 @@ class Runner:
             wake.clear()
             try:
                 if self.clock() < next_tick:  # woken by a command: apply it, run no chunk
+                    self._apply_posted_target()
                     self._commands.drain(self._publish)
                     continue
                 self.tick()

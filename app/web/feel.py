@@ -23,8 +23,9 @@ Each feed reads the samples from its own cursor on the runner's tap (app.live.ta
 no command, nothing copied but its four channels since its last message.
 
 Page to server: ``{"target_m": x}`` (the gamepad's stick or trigger, at the browser's
-frame rate, through the same command path as the mouse). A refused target gets
-``{"error": "..."}`` back and changes nothing.
+frame rate, posted to the runner as the mouse's drag is: ``Runner.post_operator_target``,
+which never waits for a chunk). A refused target gets ``{"error": "..."}`` back and
+changes nothing.
 """
 
 from __future__ import annotations
@@ -167,7 +168,7 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
                     await ws.close(code=CLOSE_UNSUPPORTED, reason="the feel feed takes JSON text only")
                     return
                 try:
-                    await asyncio.to_thread(_apply, text)
+                    _apply(text)  # checked here, posted: never waits for the runner's chunk
                 except (ValueError, TimeoutError) as e:
                     await ws.send_text(json.dumps({"error": str(e)}))
 
@@ -217,4 +218,4 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
             if isinstance(x, int) and abs(x) > 10 ** 30:
                 raise ValueError(f"target_m: an integer of {len(str(abs(x)))} digits; must be finite "
                                  "and within the master's travel")
-            runner.set_operator_target(x)
+            runner.post_operator_target(x)
