@@ -6,8 +6,12 @@ Starts `yanksim serve` on free ports, opens the page in Debian's headless Chromi
 auto-hammers the nail (``--compare``: with the P/PD twin, whose traces join the charts
 and the impact view), and reports: the runner's drift, late chunks and real-time
 factor, the server process's CPU (from /proc), the bytes per second sent to the
-browser on viser's websocket (the kernel's socket counters, via ss), and the delay
-from an operator change to slave motion (API call -> applied -> slave moved 50 um).
+browser on viser's websocket (the kernel's socket counters, via ss), the delay
+from an operator change to slave motion (API call -> applied -> slave moved 50 um),
+and the handle's drag as a browser sends it (viser's SceneNodeDragMessage on its
+websocket, tools/viser_wire): drag -> hand target applied, and how long viser's port
+takes to answer a plain HTTP request (its site icon) right after a burst of 100 drag
+events, i.e. how long the burst held viser's event loop.
 """
 
 from __future__ import annotations
@@ -23,6 +27,9 @@ import time
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 from tools.launch import CHROMIUM, CHROMIUM_ARGS, start_server  # noqa: E402
+
+HANDLE = "/master/handle"  # the scene node a user drags (app.gui.scene)
+SCENE_W = 10.0  # scene units per metre of master travel (app.gui.scene.W)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -112,6 +119,91 @@ def operator_delay(c, trials: int = 10) -> dict:
             "api_to_slave_moved_worst_ms": 1e3 * max(moved), "sim_target_to_slave_ms": med(sim_ms)}
 
 
+def _drag_message(phase: str, px: float) -> bytes:
+    import msgspec.msgpack
+
+    return msgspec.msgpack.encode({
+        "type": "SceneNodeDragMessage", "phase": phase, "name": HANDLE, "instance_index": None,
+        "start_position": (0.0, 0.0, 0.4), "start_screen_pos": (0.5, 0.5),
+        "end_position": (px, 0.0, 0.4), "end_screen_pos": (0.5, 0.5), "button": "left",
+        "modifier": None, "owner": ""})
+
+
+async def _drag(viser_port: int, api: str, trials: int, burst: int) -> dict:
+    import asyncio
+
+    import httpx
+
+    from tools import viser_wire
+
+    ws = await viser_wire.connect(viser_port, max_queue=None)
+
+    async def drain():  # read everything the server sends: a client that reads
+        try:
+            while True:
+                await ws.recv()
+        except Exception:
+            pass
+
+    reader = asyncio.create_task(drain())
+    await asyncio.sleep(2.0)  # registered as a client (its camera sent)
+    out: dict = {}
+    async with httpx.AsyncClient(base_url=api, timeout=10.0) as c, \
+            httpx.AsyncClient(base_url=f"http://127.0.0.1:{viser_port}", timeout=10.0) as v:
+        await c.put("/api/scenario", json={"name": "free"})
+        await asyncio.sleep(1.0)
+        applied = []
+        for k in range(trials):
+            s0 = (await c.get("/api/state")).json()
+            d = 0.01 if k % 2 == 0 else -0.01
+            if not -0.02 <= s0["x_m"] + d <= 0.04:
+                d = -d
+            await ws.send(_drag_message("start", 0.0))
+            t0 = time.perf_counter()
+            await ws.send(_drag_message("update", SCENE_W * d))
+            while time.perf_counter() - t0 < 2.0:
+                s = (await c.get("/api/state")).json()
+                if abs(s["target"] - s0["target"]) > 1e-6:
+                    applied.append(time.perf_counter() - t0)
+                    break
+            await ws.send(_drag_message("end", SCENE_W * d))
+            await asyncio.sleep(0.5)
+        answer, final_err = [], []
+        for _ in range(trials):
+            s0 = (await c.get("/api/state")).json()
+            sign = 1.0 if s0["x_m"] < 0.01 else -1.0
+            steps = [sign * 0.015 * (i + 1) / burst for i in range(burst)]
+            await ws.send(_drag_message("start", 0.0))
+            for d in steps:  # back to back, as a fast pointer does between two frames
+                await ws.send(_drag_message("update", SCENE_W * d))
+            t0 = time.perf_counter()
+            await v.get("/favicon.ico")
+            answer.append(time.perf_counter() - t0)
+            await ws.send(_drag_message("end", SCENE_W * steps[-1]))
+            await asyncio.sleep(1.0)  # the hand's lag: the target settles
+            s = (await c.get("/api/state")).json()
+            final_err.append(abs(s["target"] - (s0["x_m"] + steps[-1])))
+    reader.cancel()
+    await ws.close()
+    med = lambda v: sorted(v)[len(v) // 2]  # noqa: E731
+    out.update({"drag_applied_ms": 1e3 * med(applied), "drag_applied_worst_ms": 1e3 * max(applied),
+                "viser_answer_after_drag_burst_ms": 1e3 * med(answer),
+                "viser_answer_after_drag_burst_worst_ms": 1e3 * max(answer),
+                "drag_burst_events": burst,
+                "drag_burst_final_target_error_mm": 1e3 * max(final_err)})
+    return out
+
+
+def drag_delay(srv, trials: int = 10, burst: int = 100) -> dict:
+    """The handle's drag over viser's websocket: drag -> target applied (median, worst);
+    viser's port answering an HTTP request sent right after ``burst`` drag events
+    (median, worst over ``trials`` bursts); and how far the target ended from the burst's
+    newest (0: the newest was applied)."""
+    from tools import viser_wire
+
+    return viser_wire.run(_drag(srv.viser_port, srv.url, trials, burst))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=60.0)
@@ -147,6 +239,7 @@ def main() -> int:
             b1, cpu1 = bytes_sent(srv.viser_port), cpu_seconds(srv.proc.pid)
             delay = operator_delay(c)
             b.close()
+        delay.update(drag_delay(srv))
         wall = w1 - w0
         out = {
             "seconds": round(wall, 1),
