@@ -91,7 +91,7 @@ def bytes_sent(port: int) -> int:
 
 def operator_delay(c, trials: int = 10) -> dict:
     """Step the hand target and time the chain; median and worst over ``trials``."""
-    applied, moved, sim_ms = [], [], []
+    applied, moved, sim_ms, missed = [], [], [], []
     c.put("/api/scenario", json={"name": "free"})
     time.sleep(1.0)
     for k in range(trials):
@@ -110,13 +110,23 @@ def operator_delay(c, trials: int = 10) -> dict:
         applied.append(t_app if t_app is not None else float("nan"))
         rec = c.get("/api/recording", params={"seconds": 2.0, "format": "json"}).json()["data"]
         t, tg, xs = rec["t"], rec["target"], rec["x_s"]
-        i0 = next(i for i in range(1, len(t)) if abs(tg[i] - tg[i - 1]) > 1e-9 and t[i] > s0["t"] - 0.01)
+        i0 = next((i for i in range(1, len(t)) if abs(tg[i] - tg[i - 1]) > 1e-9 and t[i] > s0["t"] - 0.01),
+                  None)
+        if i0 is None:  # the step is not in the recording: say so, never crash the whole measurement
+            keys = ("t", "target", "x_s", "operator")
+            missed.append({"trial": k, "goal": goal, "s0": {n: s0[n] for n in keys if n in s0},
+                           "moved": abs(s["x_s"] - s0["x_s"]) > 50e-6,
+                           "now": {n: s[n] for n in keys if n in s},
+                           "recording_t": [t[0], t[-1]] if t else []})
+            time.sleep(1.2)
+            continue
         i1 = next((i for i in range(i0, len(t)) if abs(xs[i] - xs[i0]) > 50e-6), len(t) - 1)
         sim_ms.append(1e3 * (t[i1] - t[i0]))
         time.sleep(1.2)
     med = lambda v: sorted(v)[len(v) // 2]  # noqa: E731
     return {"command_applied_ms": 1e3 * med(applied), "api_to_slave_moved_ms": 1e3 * med(moved),
-            "api_to_slave_moved_worst_ms": 1e3 * max(moved), "sim_target_to_slave_ms": med(sim_ms)}
+            "api_to_slave_moved_worst_ms": 1e3 * max(moved), "sim_target_to_slave_ms": med(sim_ms),
+            "operator_trials_missed": missed}
 
 
 def _drag_message(phase: str, px: float) -> bytes:

@@ -191,7 +191,9 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
                     if due <= now:  # behind by more than a period (a stall): no burst to catch up
                         due = now + period
                 try:
-                    msg = feed.message()  # a bounded read of the tap: no waiting for the runner
+                    # a bounded read of the tap (no waiting for the runner), on a worker thread
+                    # all the same: its numpy calls would each wait for the GIL on the event loop
+                    msg = await asyncio.to_thread(feed.message)
                 except Exception:  # a bug here must not silently end the feed: say it, go on
                     log.exception("feel message failed")
                     await asyncio.sleep(1.0)
