@@ -8,11 +8,17 @@ The parts, one job each:
   the recovery from faults and exceptions;
 - :class:`~app.live.commands.CommandQueue`: changes from any thread, applied in order
   between chunks by the runner thread;
-- :class:`~app.live.stats.Stats`: timing figures, published frozen.
+- :class:`~app.live.stats.Stats`: timing figures, published frozen;
+- :class:`~app.live.tap.Tap`: the recording, which the runner fills chunk by chunk and
+  publishes with its view; screen-rate readers read it from their own cursors
+  (:meth:`Runner.cursor`) without a command.
 
-Nothing is shared between threads except through the command queue and the immutable
-:class:`RunnerView` the runner publishes after every wake-up and every command. A
-caller whose command has returned sees its effect in :attr:`Runner.view`.
+Nothing is shared between threads except through the command queue, the tap, the
+hand-target slot and the immutable :class:`RunnerView` the runner publishes after every
+wake-up and every command. A caller whose command has returned sees its effect in
+:attr:`Runner.view`. The hand target of a drag is posted, not commanded
+(:meth:`Runner.post_operator_target`): it waits for nothing, and only the newest posted
+before a chunk is applied, at its start.
 """
 
 from __future__ import annotations
@@ -34,8 +40,9 @@ from core.params import FORCE_CONTROL_MODES
 
 from .commands import CommandQueue
 from .pacer import Pacer
-from .pair import OPERATOR_KINDS, SimPair, TwinSpec
+from .pair import OPERATOR_KINDS, SimPair, TwinSpec, checked_target
 from .stats import ErrorCount, RateLimitedLog, Stats, StatsSnapshot
+from .tap import Cursor
 
 log = logging.getLogger("yanksim.runner")
 
@@ -108,7 +115,11 @@ class Runner:
         self._probe_lock = threading.Lock()  # divergence probes, one at a time (off the runner)
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
+        self._target_lock = threading.Lock()  # held only to swap the slot, never across a chunk
+        self._target_slot: float | None = None  # the newest posted hand target, not yet applied
+        self.targets_applied = 0  # posted targets applied (a burst between two chunks counts once)
         self.view: RunnerView = self._build_view()
+        self._pair.tap.publish(self.view, False)
 
     # -- the command path (any thread) ---------------------------------------------------
     def command(self, fn: Callable[[SimPair], Any], timeout: float = COMMAND_TIMEOUT_S,
@@ -180,8 +191,39 @@ class Runner:
                      if pair.main.force_control != mode else None)
 
     def set_operator_target(self, x_m: float) -> None:
-        """Where the hand pulls the master [m]; takes over from the operator buttons."""
+        """Where the hand pulls the master [m]; takes over from the operator buttons.
+        Waits until it is applied (the API's answer says so); a drag posts instead."""
         self.command(lambda pair: pair.set_operator_target(x_m))
+
+    def post_operator_target(self, x_m: float) -> None:
+        """Where the hand pulls the master [m], without waiting: the target is checked
+        (ValueError, as :meth:`set_operator_target`, against the parameters in force) and
+        put in a one-target slot, which the runner empties at the start of its next
+        wake-up. Latest wins: of a burst posted between two chunks only the newest is
+        applied. For the drag and the gamepad, on event loops that must never wait for
+        the runner's chunk."""
+        x = checked_target(x_m, [self.view.params])
+        with self._target_lock:
+            self._target_slot = x  # without a thread (tests): applied by the next tick()
+
+    def _apply_posted_target(self) -> None:
+        """The newest posted target, if any, applied (runner thread, between chunks)."""
+        if self._target_slot is None:
+            return
+        with self._target_lock:
+            x, self._target_slot = self._target_slot, None
+        if x is None:
+            return
+        pair = self._pair
+        takes_over = any(s.operator != "hand" for s in pair.sims())
+        try:
+            pair.set_operator_target(x)
+        except ValueError:  # the parameters changed since it was checked: dropped
+            self._error_log.warning("posted hand target %r refused", x, exc_info=True)
+            return
+        self.targets_applied += 1
+        if takes_over:  # who acts changed: viewers refresh their controls
+            self._version += 1
 
     def set_operator(self, kind: str) -> None:
         """Who acts on the master (one of OPERATOR_KINDS), tried on a copy first."""
@@ -292,39 +334,6 @@ class Runner:
             k -= m
         return out[:, k:]
 
-    def chart_samples(self, since: tuple[int, int] | None, seconds: float, channels: tuple[str, ...],
-                      twin_channels: tuple[str, ...] | None = None):
-        """For a chart that keeps what it drew: the main run's ``channels`` written after
-        ``since`` (a mark this returned) and the twin's ``twin_channels`` at the same
-        steps (None: not asked, or no twin), copied in one command so they line up.
-
-        Returns (mark, fresh, main, twin). ``fresh``: the caller starts over, since
-        ``since`` is None, the run restarted or the twin changed (another epoch), or more
-        than ``seconds`` or COPY_PIECE samples were written since; ``main`` then holds the
-        newest ``seconds`` (at most COPY_PIECE samples). The twin's block may be shorter
-        than the main's when the twin started later (its newest samples, aligned at the
-        end)."""
-        if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and seconds >= 0):
-            raise ValueError(f"seconds={seconds!r}: must be a finite number >= 0")
-        rows = [core.CHANNELS.index(c) for c in channels]
-        trows = [core.CHANNELS.index(c) for c in twin_channels] if twin_channels else None
-
-        def take(pair: SimPair):
-            epoch, end, held, T = pair.mark(False)
-            cap = min(held, int(round(seconds / T)), COPY_PIECE)
-            n = end - since[1] if since is not None and since[0] == epoch else -1
-            fresh = not 0 <= n <= cap
-            if fresh:
-                n = cap
-            main = pair.piece(False, epoch, end - n, n, rows) if n else np.empty((len(rows), 0))
-            twin = None
-            if trows is not None and pair.twin is not None:
-                _, t_end, t_held, _ = pair.mark(True)
-                m = min(n, t_held)
-                twin = pair.piece(True, epoch, t_end - m, m, trows) if m else np.empty((len(trows), 0))
-            return (epoch, end), fresh, main, twin
-        return self.command(take, changes=False)
-
     def input_log(self, seconds: float) -> dict:
         """The input log (core.replay) reaching at least ``seconds`` back, or to the last
         reset: a state checkpoint and every input since, each at the control step the
@@ -347,6 +356,7 @@ class Runner:
         gap = self._stats.wake(now)
         if gap > self.late_threshold_s:
             self._late_log.warning("late chunk: %.0f ms since the previous wake-up (caught up)", 1e3 * gap)
+        self._apply_posted_target()
         self._commands.drain(self._publish)
         pair, pacer = self._pair, self._pacer
         owed = pacer.owed(now)
@@ -390,7 +400,15 @@ class Runner:
             robot_x=sim.robot_x)
 
     def _publish(self) -> None:
-        self.view = self._build_view()  # one reference assignment: readers see old or new
+        view = self._build_view()
+        self.view = view  # one reference assignment: readers see old or new
+        self._pair.tap.publish(view, self._pair.twin is not None)  # the samples up to it, with it
+
+    def cursor(self, channels: tuple[str, ...] | None = None,
+               twin_channels: tuple[str, ...] | None = None) -> Cursor:
+        """A reader's own cursor on the recording (app.live.tap): ``read(limit)`` once a
+        frame returns the samples published since its last read, with no command."""
+        return self._pair.tap.cursor(channels, twin_channels)
 
     def _loop(self) -> None:
         wake = self._commands.wake
@@ -400,6 +418,7 @@ class Runner:
             wake.clear()
             try:
                 if self.clock() < next_tick:  # woken by a command: apply it, run no chunk
+                    self._apply_posted_target()
                     self._commands.drain(self._publish)
                     continue
                 self.tick()
