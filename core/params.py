@@ -477,11 +477,18 @@ class SimParams:
                 ("robot.stop_stiffness_Npm", self.robot.stop_stiffness_Npm,
                  self.robot.stop_damping_Nspm, self.robot.mass_kg)):
             w_dt = math.sqrt(k / mass) * dt
-            if w_dt > 1.0 or c * dt / mass > 1.0:
+            if w_dt > 1.0:
                 raise ValueError(
                     f"{name}={k!r}: a {mass:g} kg plant on it has omega*dt = {w_dt:.2f} with "
                     f"substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1 and "
                     f"damping*dt/m <= 1: raise substeps or lower the stiffness")
+            if c * dt / mass > 1.0:  # the damper's rule names the damper, not its spring
+                damper = ("nail_damping_Nspm" if name == "wood_stiffness_Npm"  # the wood's is the nail's
+                          else name.replace("stiffness_Npm", "damping_Nspm"))
+                raise ValueError(
+                    f"{damper}={c!r}: a {mass:g} kg plant on it has damping*dt/m = {c * dt / mass:.4f} "
+                    f"with substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1 and "
+                    f"damping*dt/m <= 1: raise substeps or lower the damping")
 
     @property
     def accel_cutoff_in_use_radps(self) -> float:

@@ -85,3 +85,47 @@ def test_a_feel_feed_outlives_the_http_head_deadline_and_the_ninth_is_refused(se
     finally:
         for s in socks:
             s.close()
+
+
+def test_an_onset_at_the_end_of_a_read_is_reported_with_its_peak_in_the_next_message():
+    """An onset in the last sample of a read has no yank yet (the filter's yank rises
+    after the force): it is held for the next message, with its peak, once."""
+    from app.live.tap import Read
+
+    T = 1e-4
+    t = np.arange(400) * T
+    f_env = np.where(t >= 199 * T, 5.0, 0.0)  # contact from sample 199 on
+    yank = np.where(t >= 199 * T, 300.0 * (t - 199 * T) / T, 0.0)  # rising after the onset
+    block = np.vstack([t, f_env, yank, -f_env])  # the feed's channels: t, f_env, yank_s, f_s
+
+    class View:
+        def __init__(self, t_now):
+            from types import SimpleNamespace
+
+            import core
+            self.params = core.SimParams()
+            self.state = {"t": t_now, "f_env": 0.0, "x_m": 0.0}
+            self.published_at = time.monotonic()
+            self.stats = SimpleNamespace(drift_s=0.0)
+            self.speed, self.force_control = 1.0, "PD"
+
+    reads = [block[:, :200], block[:, 200:400]]
+
+    class Cursor:
+        def read(self, limit):
+            part = reads.pop(0)
+            return Read(view=View(float(part[0, -1])), main=part, twin=None, start=0, epoch=0, fresh=False,
+                        behind=False)
+
+    class Runner:
+        view = View(0.0)
+
+        def cursor(self, *a, **k):
+            return Cursor()
+
+    feed = FeelFeed(Runner())
+    first = feed.message()
+    assert first["impacts"] == [] and feed.holding  # the onset came in the read's last sample
+    second = feed.message()
+    assert [i["t"] for i in second["impacts"]] == [pytest.approx(199 * T)] and not feed.holding
+    assert second["impacts"][0]["yank_peak"] > 10.0

@@ -71,3 +71,14 @@ def test_every_flat_name_round_trips():
 def test_end_stop_order_is_checked():
     with pytest.raises(ValueError, match="x_min_m=0.2: must be < x_max_m"):
         core.SimParams().replace(**{"master.x_min_m": 0.2})
+
+
+def test_a_damper_the_sub_step_cannot_resolve_is_named_not_its_spring():
+    """Found by the parameter fuzz: a hammer damping of 3e4 N s/m broke damping*dt/m <= 1,
+    and the refusal named hammer_stiffness_Npm, which the user had not changed."""
+    with pytest.raises(ValueError, match=r"^hammer_damping_Nspm=30000\.0: .*damping\*dt/m = 1\.0000"):
+        core.SimParams().replace(hammer_damping_Nspm=30000.0)
+    with pytest.raises(ValueError, match=r"^nail_damping_Nspm=.*lower the damping"):
+        core.SimParams().replace(nail_damping_Nspm=1e5)
+    with pytest.raises(ValueError, match=r"^hammer_stiffness_Npm=.*omega\*dt"):
+        core.SimParams().replace(hammer_stiffness_Npm=1e11)

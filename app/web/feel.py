@@ -55,6 +55,7 @@ READ_S = 1.0  # the most one message reads (a feed that stalled longer skips the
 FEEL_CHANNELS = ("t", "f_env", "yank_s", "f_s")  # what a feed reads of the samples
 CH = {c: i for i, c in enumerate(FEEL_CHANNELS)}
 _TOUCH_N = 1e-9  # true force above which the slave touches
+IMPACT_MIN_S = 0.001  # an onset is reported once this much of it is in hand (its peak yank)
 
 
 def hum_frequency(t: np.ndarray, f_s: np.ndarray, f_env: np.ndarray) -> float:
@@ -80,6 +81,12 @@ class FeelFeed:
         self._t_last = -math.inf
         self._touch_last = False
         self._tail = np.empty((3, 0))  # t, f_s, f_env of the last HUM_WINDOW_S
+        self._held = None  # the samples from an onset that came too late in the last read
+
+    @property
+    def holding(self) -> bool:
+        """An onset came too late in the last read to measure: the next message has it."""
+        return self._held is not None
 
     def message(self) -> dict:
         """The next message: what happened since the previous one."""
@@ -101,7 +108,11 @@ class FeelFeed:
                "f_max": 0.0, "contact": False, "impacts": [], "hum_hz": 0.0, "wall_ms": 1e3 * now_wall}
         if t_now < self._t_last:  # the run restarted (reset, scenario): start over
             self._t_last, self._touch_last, self._tail = -math.inf, False, np.empty((3, 0))
+            self._held = None
         data = got.main
+        if self._held is not None:  # an onset held back from the last message: its samples first
+            data = np.hstack([self._held, data]) if data.shape[1] else self._held
+            self._held = None
         if data.shape[1] == 0:
             return msg
         new = data[:, data[CH["t"]] > self._t_last]
@@ -114,7 +125,15 @@ class FeelFeed:
         touch = fn > _TOUCH_N
         prev = np.r_[self._touch_last, touch[:-1]]
         onsets = np.nonzero(touch & ~prev)[0]
-        ends = np.r_[onsets[1:], len(tn)] if onsets.size else onsets
+        keep = len(tn)  # the samples this message consumes
+        if onsets.size and len(tn) - onsets[-1] < max(1, int(round(IMPACT_MIN_S / T))):
+            # the read ends within IMPACT_MIN_S of an onset: its peak yank is not in hand
+            # yet (the filter's yank rises after the force does), so it is reported in the
+            # next message, at most a runner chunk later, with its samples
+            keep = int(onsets[-1])
+            self._held = new[:, keep:]
+            onsets = onsets[:-1]
+        ends = np.r_[onsets[1:], keep] if onsets.size else onsets
         for i, j in zip(onsets, ends, strict=True):
             seg = slice(i, min(j, i + int(0.02 / T) + 1))  # its first 20 ms
             msg["impacts"].append({
@@ -122,10 +141,12 @@ class FeelFeed:
                 "f_peak": float(np.max(fn[seg])),
                 # the wall clock when the simulation was at that sample
                 "wall_ms": 1e3 * (due_wall - (t_now - float(tn[i])) / speed)})
-        self._touch_last = bool(touch[-1])
-        self._t_last = float(tn[-1])
-        tail = np.hstack([self._tail, np.vstack([tn, new[CH["f_s"]], fn])])
-        self._tail = tail[:, tail[0] >= tn[-1] - HUM_WINDOW_S]
+        if keep == 0:  # nothing but the held onset: the next message starts with it
+            return msg
+        self._touch_last = bool(touch[keep - 1])
+        self._t_last = float(tn[keep - 1])
+        tail = np.hstack([self._tail, np.vstack([tn[:keep], new[CH["f_s"], :keep], fn[:keep]])])
+        self._tail = tail[:, tail[0] >= tn[keep - 1] - HUM_WINDOW_S]
         msg["hum_hz"] = hum_frequency(*self._tail)
         return msg
 
@@ -181,7 +202,8 @@ def add_feel_route(app, runner, allowed=lambda host, origin: True) -> None:
                 # FEED_HZ on a fixed schedule (a slow message does not push the next one
                 # back): watching the latest sample costs nothing, a message a copy
                 now_touch = float(runner.view.state.get("f_env", 0.0)) > _TOUCH_N
-                onset, touching = now_touch and not touching, now_touch
+                # (or an onset the last message held back goes out with the next chunk)
+                onset, touching = (now_touch and not touching) or feed.holding, now_touch
                 now = time.monotonic()
                 if not onset and now < due:
                     await asyncio.sleep(min(WATCH_S, due - now))
