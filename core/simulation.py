@@ -11,12 +11,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .channel import prepare_link
-from .guard import FAULTS
-from .kernel import advance_scripted
-from .operators import OPERATORS
 from .params import FORCE_CONTROL_MODES, SimParams
-from .plant import encoder
+from .physics.channel import prepare_link
+from .physics.guard import FAULTS
+from .physics.kernel import advance_scripted
+from .physics.operators import OPERATORS
+from .physics.plant import encoder
 from .records import CHANNEL_DOC, CHANNELS, N_CHANNELS, new_samples, new_state, pack
 from .scenarios import Scenario, get_scenario
 
@@ -32,12 +32,22 @@ def csv_units() -> str:
     return "units: " + "; ".join(f"{c}: {CHANNEL_DOC[c]}" for c in CHANNELS)
 
 
-def samples_csv(data: np.ndarray, comment: str = "") -> str:
-    """Channels x samples (core.records.CHANNELS order) as CSV text with a header line."""
+def samples_csv(data: np.ndarray, comment: str = "", columns=None, tiny: float = 0.0,
+                blank_nan: bool = False) -> str:
+    """Rows of ``data`` (core.records.CHANNELS order, or ``columns``) as CSV text: the
+    ``comment`` lines (each after ``# ``), a header line, then one line a sample with nine
+    significant digits (C formatting: 10 s of samples in about a second). ``tiny``: values
+    with |x| < tiny written as 0 (no 3.5e-46 from a decaying filter); ``blank_nan``: NaN
+    written as an empty cell (padding, never state: the guard keeps the state finite).
+    The one CSV writer of samples (Result.to_csv, the API's recording, the GUI's export)."""
+    if tiny:
+        data = np.where(np.abs(data) < tiny, 0.0, data)
     buf = io.StringIO()
-    header = (f"# {comment}\n" if comment else "") + ",".join(CHANNELS)
+    header = "".join(f"# {line}\n" for line in comment.split("\n")) if comment else ""
+    header += ",".join(CHANNELS if columns is None else columns)
     np.savetxt(buf, data.T, delimiter=",", header=header, comments="", fmt="%.9g")
-    return buf.getvalue()
+    text = buf.getvalue()
+    return text.replace("nan", "") if blank_nan else text
 
 
 @dataclass
@@ -83,8 +93,8 @@ class Result:
     def to_csv(self, path) -> None:
         """Write every channel as CSV: comment lines first (how to read it, the scenario and
         mode, every channel's unit), then a header line and one row a sample."""
-        text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\n# scenario={self.scenario} "
-                                         f"force_control={self.force_control}\n# {csv_units()}")
+        text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\nscenario={self.scenario} "
+                                         f"force_control={self.force_control}\n{csv_units()}")
         with open(path, "w") as f:
             f.write(text)
 
@@ -190,7 +200,7 @@ class Simulation:
 
     @property
     def fault(self) -> str:
-        """The divergence guard's report ("" if none), see core.guard.FAULTS."""
+        """The divergence guard's report ("" if none), see core.physics.guard.FAULTS."""
         return FAULTS[int(self._fault[0])]
 
     @property
@@ -320,7 +330,7 @@ class Simulation:
         r.x, r.v, r.v_est = m.x, m.v, m.v_est
         r.u = r.f_dis = r.f = 0.0
         r.x_enc = encoder(r.x, p.robot.encoder_m)
-        # f_hat = z - g m_n v (core.observers): z = g m_n v makes both estimates zero
+        # f_hat = z - g m_n v (core.physics.observers): z = g m_n v makes both estimates zero
         r.z_dob = p.observers.g_dis_radps * p.robot.mass_n_kg * r.v_est
         r.z_rfob = p.observers.g_reac_radps * p.robot.mass_n_kg * r.v_est
 

@@ -16,11 +16,13 @@ import pytest
 import websockets
 from fastapi.testclient import TestClient
 
-from app.api import MAX_BODY_BYTES, MAX_EXPORTS, create_app
-from app.hosts import HostPolicy
-from app.launch import start_server
-from app.runner import Runner
+from app.live.runner import Runner
+from app.web.api import create_app
+from app.web.hosts import HostPolicy
+from app.web.http_guard import MAX_BODY_BYTES
+from app.web.recordings import MAX_EXPORTS
 from tools import viser_wire
+from tools.launch import start_server
 
 JSON = {"content-type": "application/json"}
 BODY_ENDPOINTS = [("PUT", "/api/run", "speed"), ("PATCH", "/api/params", "y1"),
@@ -131,7 +133,7 @@ def test_7_numbers_are_numbers_booleans_booleans_each_field_once_and_null_refuse
 
 
 def test_7_the_gui_refuses_values_beyond_what_its_controls_show(server):
-    # numbers are text fields committed by their form (app.inputs); the log sliders check
+    # numbers are text fields committed by their form (app.gui.inputs); the log sliders check
     # their range on the server (a client can send any number)
     labels = {"y1, position P [1/s^2]", "wall stiffness = 1.0e5 N/m", "Speed [x real time]"}
     before = everything(server.client)
@@ -217,6 +219,8 @@ def test_9_viser_refuses_other_sites_websockets_and_foreign_hosts(server):
 
 
 # -- 10: exports and recordings -------------------------------------------------------------
+@pytest.mark.server
+@pytest.mark.slow  # ten 30 s exports to a client that never reads
 def test_10_exports_to_a_client_that_never_reads_do_not_pile_up():
     srv = start_server("--scenario", "nail")
     socks = []
@@ -300,6 +304,7 @@ def test_11_a_request_head_that_never_ends_is_cut_off(server):
     assert closed, "the server kept a dripping request head open for 15 s"
 
 
+@pytest.mark.server
 def test_11_idle_sockets_cannot_starve_the_api_under_a_small_descriptor_limit():
     srv = start_server("--scenario", "free", nofile=1024)
     socks = []
