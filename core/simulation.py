@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import io
 import json
 import math
@@ -14,15 +15,14 @@ import numpy as np
 from .params import FORCE_CONTROL_MODES, SimParams
 from .physics.channel import prepare_link
 from .physics.guard import FAULTS
-from .physics.kernel import advance_scripted
+from .physics.kernel import advance_scripted, store
 from .physics.operators import OPERATORS
 from .physics.plant import encoder
-from .records import CHANNEL_DOC, CHANNELS, N_CHANNELS, new_samples, new_state, pack
+from .records import CHANNEL_DOC, CHANNELS, N_CHANNELS, new_state, pack
 from .scenarios import Scenario, get_scenario
 
-# samples per kernel call of Simulation.step_array: 4096 x 128 bytes, half a megabyte,
-# stays in the core's L2 cache until it is copied out
-CHUNK = 4096
+# the kernel writes channel rows in this order (core.physics.kernel.store)
+assert tuple(inspect.signature(store).parameters)[2:] == CHANNELS, "store must follow CHANNELS"
 
 CSV_READ_HINT = 'read it with pandas.read_csv(path, comment="#"): the lines starting with # describe the run'
 
@@ -131,7 +131,9 @@ class Simulation:
 
     ``operator`` overrides the scenario's operator (a name of core.OPERATORS). The
     scenario's scripted hand-target steps (``Scenario.events``) are applied at their
-    control step by every :meth:`step`, counted from the last reset.
+    control step by every :meth:`step`, counted from the last reset. ``buffer`` is
+    accepted and ignored (the kernel writes each call's samples straight into the
+    array it returns).
     """
 
     def __init__(self, params: SimParams | None = None, scenario: str | Scenario = "nail",
@@ -141,21 +143,17 @@ class Simulation:
             raise ValueError(f"params={params!r}: must be a SimParams")
         self._scenario = get_scenario(scenario)
         self._operator = self._scenario.operator if operator is None else _operator_name(operator)
-        self.S = new_state()
+        self.S = new_state()  # zeroed: reset() needs not zero it again
         # plain views of the fields read every chunk: a recarray's attribute access costs
         # ~20 us a read, these ~0.3 us (the live runner reads them ~10 times a chunk)
         plain = self.S.view(np.ndarray)
         self._step, self._fault, self._nail = plain["step"], plain["fault"], plain["nail_depth"]
         self._robot_x = plain["robot"]["x"]
+        self._bytes = plain.view(np.uint8)  # the record as bytes: reset() zeroes it in place
         self.P = pack(self._params, self._scenario.environment, self._operator)
         self._script = _script(self._scenario, self._params)
-        self._set_buffer(min(int(buffer), CHUNK))
         self._last = np.zeros(N_CHANNELS)
-        self.reset()
-
-    def _set_buffer(self, n: int) -> None:
-        self._buf = new_samples(n)
-        self._flat = self._buf.view(np.ndarray).view(np.float64).reshape(n, N_CHANNELS)
+        self._reset(None, None, zero=False)
 
     # -- properties -------------------------------------------------------------------
     @property
@@ -221,12 +219,16 @@ class Simulation:
     # -- commands ---------------------------------------------------------------------
     def reset(self, x_m0: float | None = None, x_s0: float | None = None) -> None:
         """Back to the scenario's start (the nail pulled out, the hand at the master)."""
+        self._reset(x_m0, x_s0, zero=True)
+
+    def _reset(self, x_m0, x_s0, zero: bool) -> None:
         x_m0 = self._scenario.x_m0 if x_m0 is None else float(x_m0)
         x_s0 = self._scenario.x_s0 if x_s0 is None else float(x_s0)
         for name, x in (("x_m0", x_m0), ("x_s0", x_s0)):
             if not math.isfinite(x):
                 raise ValueError(f"{name}={x!r}: must be finite")
-        self.S[:] = new_state()
+        if zero:
+            self._bytes.fill(0)  # as new_state(), without a second half-megabyte record
         s = self.S[0]
         for ps, x, pp in ((s.master, x_m0, self._params.master), (s.slave, x_s0, self._params.slave),
                           (s.robot, x_m0, self._params.robot)):
@@ -250,21 +252,12 @@ class Simulation:
         n = int(n)
         if n < 0:
             raise ValueError(f"n={n}: must be >= 0")
-        if n > self._buf.shape[0] and self._buf.shape[0] < CHUNK:
-            self._set_buffer(min(n, CHUNK))
+        # the kernel writes channel rows straight into the result (core.physics.kernel.store):
+        # no sample records to turn into rows
         out = np.empty((N_CHANNELS, n))
-        done = 0
-        while done < n:
-            # chunk by chunk, so the samples are turned into channel rows while they are
-            # still in cache: one transposing copy of a whole long run from memory cost
-            # as much as 40 % of the kernel's own time
-            m = min(n - done, self._buf.shape[0])
-            got = advance_scripted(self.S, self.P, self._buf, 0, m, *self._script)
-            out[:, done:done + got] = self._flat[:got].T
-            done += got
-            if got < m:
-                out = out[:, :done].copy()
-                break
+        done = advance_scripted(self.S, self.P, out, 0, n, *self._script)
+        if done < n:  # a fault stopped it
+            out = out[:, :done].copy()
         if done:
             self._last[:] = out[:, -1]
         return out

@@ -3,8 +3,12 @@ environment advanced together, N control periods per call.
 
 ``advance(S, P, out, start, n)`` mutates the one-record state array S, reads the
 one-record parameter array P (both laid out in :mod:`core.records`, fields by name)
-and writes sample k into the record ``out[start + k]``. It allocates nothing and holds
-no Python object, so it runs without the GIL. One control period, at t_k = k T:
+and writes sample k into ``out`` at index ``start + k``: ``out`` is either an array of
+SAMPLE records (the record ``out[start + k]``) or a channels x samples float64 array
+(the column ``out[:, start + k]``, rows in core.records.CHANNELS order: what core.simulate
+returns, written in place, no copy). The two are the same compiled period with a
+different :func:`store`. It allocates nothing and holds no Python object, so it runs
+without the GIL. One control period, at t_k = k T:
 
 1. sensors: encoder reading and pseudo-derivative velocity of each plant;
 2. DOB and RFOB (eqs. 5-9) with the motor force applied over the last period;
@@ -27,7 +31,8 @@ It returns the number of periods completed; ``S[0].fault`` holds the fault code.
 
 from __future__ import annotations
 
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from .architectures import (
     ACCELERATION,
@@ -48,6 +53,69 @@ from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
 from .passivity import TDPA, WAVE, damper, observer, port_energy, wave_master, wave_slave
 from .plant import acceleration, actuate, device_force, motor_force, sense
+
+
+def store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+          target, u_m, u_s, channel_energy):
+    """Write one sample (its channels in core.records.CHANNELS order) at index k of
+    ``out``: the record ``out[k]`` of a SAMPLE array, or the column ``out[:, k]`` of a
+    channels x samples float64 array. The kernel's one output statement; compiled per
+    type of ``out`` (the overload below), plain Python with NUMBA_DISABLE_JIT."""
+    if out.ndim == 2 and out.dtype.names is None:
+        out[:, k] = (t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+                     target, u_m, u_s, channel_energy)
+        return
+    o = out[k]
+    o.t = t
+    o.x_m, o.x_s = x_m, x_s
+    o.v_m, o.v_s = v_m, v_s
+    o.f_m, o.f_s = f_m, f_s
+    o.yank_m, o.yank_s = yank_m, yank_s
+    o.f_op, o.f_env = f_op, f_env
+    o.nail_depth = nail_depth
+    o.target = target
+    o.u_m, o.u_s = u_m, u_s
+    o.channel_energy = channel_energy
+
+
+@overload(store, inline="always")
+def _store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+           target, u_m, u_s, channel_energy):
+    if isinstance(out, types.Array) and out.ndim == 2 and isinstance(out.dtype, types.Float):
+        def rows(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+                 target, u_m, u_s, channel_energy):
+            out[0, k] = t
+            out[1, k] = x_m
+            out[2, k] = x_s
+            out[3, k] = v_m
+            out[4, k] = v_s
+            out[5, k] = f_m
+            out[6, k] = f_s
+            out[7, k] = yank_m
+            out[8, k] = yank_s
+            out[9, k] = f_op
+            out[10, k] = f_env
+            out[11, k] = nail_depth
+            out[12, k] = target
+            out[13, k] = u_m
+            out[14, k] = u_s
+            out[15, k] = channel_energy
+        return rows
+
+    def record(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+               target, u_m, u_s, channel_energy):
+        o = out[k]
+        o.t = t
+        o.x_m, o.x_s = x_m, x_s
+        o.v_m, o.v_s = v_m, v_s
+        o.f_m, o.f_s = f_m, f_s
+        o.yank_m, o.yank_s = yank_m, yank_s
+        o.f_op, o.f_env = f_op, f_env
+        o.nail_depth = nail_depth
+        o.target = target
+        o.u_m, o.u_s = u_m, u_s
+        o.channel_energy = channel_energy
+    return record
 
 
 @njit(cache=True, inline="always")
@@ -201,10 +269,10 @@ def physics(s, p, u_m, u_s, u_r, x_t):
 
 
 @njit(cache=True, inline="always")
-def control_period(s, p, o):
+def control_period(s, p, out, k):
     """Advance state record s one control period under parameters p; write the sample
-    (what the controller saw at t_k, the true forces at t_k) into record o. Returns the
-    guard's fault code (0: none)."""
+    (what the controller saw at t_k, the true forces at t_k) at index k of ``out``
+    (:func:`store`). Returns the guard's fault code (0: none)."""
     T = p.T_s
     inv_T = 1.0 / T
     d, f = p.derived, p.filter
@@ -238,17 +306,9 @@ def control_period(s, p, o):
     f_op0, f_env0 = physics(s, p, u_m, u_s, u_r, x_t)
     s.step += 1
     # the sample
-    o.t = t
-    o.x_m, o.x_s = m.x_enc, sl.x_enc
-    o.v_m, o.v_s = m.v_est, sl.v_est
-    o.f_m, o.f_s = m.f, sl.f
-    o.yank_m, o.yank_s = m.yank, sl.yank
-    o.f_op, o.f_env = f_op0, f_env0
-    o.nail_depth = s.nail_depth
-    o.target = x_t
-    o.u_m, o.u_s = m.u, sl.u
     lk = s.link
-    o.channel_energy = lk.po_m if lk.po_m < lk.po_s else lk.po_s
+    store(out, k, t, m.x_enc, sl.x_enc, m.v_est, sl.v_est, m.f, sl.f, m.yank, sl.yank, f_op0, f_env0,
+          s.nail_depth, x_t, m.u, sl.u, lk.po_m if lk.po_m < lk.po_s else lk.po_s)
     # 6: divergence guard
     fault = plant_fault(m, p.master)
     if fault == NONE:
@@ -260,13 +320,14 @@ def control_period(s, p, o):
 
 @njit(nogil=True, cache=True)
 def advance(S, P, out, start, n):
-    """Run n control periods from state S[0] under P[0], samples into out[start:]; stops
+    """Run n control periods from state S[0] under P[0], samples into out at start,
+    start + 1, ... (SAMPLE records or channels x samples, :func:`store`); stops
     at a fault (recorded in S[0].fault, S[0].fault_step). Returns the periods run."""
     s = S[0]
     p = P[0]
     for i in range(n):
         step = s.step
-        fault = control_period(s, p, out[start + i])
+        fault = control_period(s, p, out, start + i)
         if fault != NONE:
             s.fault = fault
             s.fault_step = step

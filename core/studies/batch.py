@@ -42,7 +42,7 @@ def advance_batch(S, P, out, start, n, event_steps, event_targets):
             for e in range(event_steps.shape[0]):
                 if event_steps[e] == step:
                     s.target_cmd = event_targets[e]
-            fault = control_period(s, P[r], out[r, start + i])
+            fault = control_period(s, P[r], out[r], start + i)
             if fault != NONE:
                 s.fault = fault
                 s.fault_step = step
