@@ -192,11 +192,24 @@ def new_samples(n: int) -> np.recarray:
     return _records(n, SAMPLE)
 
 
+_FIELD_NAMES: dict = {}
+
+
+def _field_names(cls) -> tuple[tuple[str, ...], dict]:
+    """A dataclass's field names and its CHOICES, looked up once per class
+    (dataclasses.fields was a third of pack's time)."""
+    got = _FIELD_NAMES.get(cls)
+    if got is None:
+        got = _FIELD_NAMES[cls] = (tuple(f.name for f in dataclasses.fields(cls)),
+                                   getattr(cls, "CHOICES", {}))
+    return got
+
+
 def _fill_group(rec, obj) -> None:
-    choices = getattr(type(obj), "CHOICES", {})
-    for f in dataclasses.fields(obj):
-        v = getattr(obj, f.name)
-        rec[f.name] = choices[f.name].index(v) if f.name in choices else v
+    names, choices = _field_names(type(obj))
+    for name in names:
+        v = getattr(obj, name)
+        rec[name] = choices[name].index(v) if name in choices else v
 
 
 def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -> np.ndarray:
@@ -204,13 +217,16 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     environment and who acts on the master (names from ENVIRONMENTS, OPERATORS)."""
     if P is None:
         P = new_params()
-    rec = P[0]
-    for f in dataclasses.fields(params):
-        v = getattr(params, f.name)
+    # the record as a plain numpy.void (a view of P's memory): its fields are set in C,
+    # a recarray record's through numpy's Python-level numpy.record methods
+    rec = P.view(np.ndarray).view(PARAMS)[0]
+    names, _ = _field_names(type(params))
+    for name in names:
+        v = getattr(params, name)
         if dataclasses.is_dataclass(v):
-            _fill_group(rec[f.name], v)
+            _fill_group(rec[name], v)
         else:
-            rec[f.name] = v
+            rec[name] = v
     T = params.T_s
     c, o, ch = params.controller, params.observers, params.channel
     d = rec["derived"]
