@@ -78,7 +78,7 @@ def store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, 
     o.channel_energy = channel_energy
 
 
-@overload(store, inline="always")
+@overload(store)
 def _store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
            target, u_m, u_s, channel_energy):
     if isinstance(out, types.Array) and out.ndim == 2 and isinstance(out.dtype, types.Float):
