@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from operator import attrgetter
 
 import numpy as np
 
@@ -168,6 +169,7 @@ def _params_dtype() -> np.dtype:
 
 
 PARAMS = _params_dtype()
+_TOP_NAMES = tuple(n for n in PARAMS.names if n != "derived")  # SimParams' fields, in order
 
 
 def _records(n: int, dtype: np.dtype) -> np.recarray:
@@ -192,24 +194,34 @@ def new_samples(n: int) -> np.recarray:
     return _records(n, SAMPLE)
 
 
-_FIELD_NAMES: dict = {}
+_GROUP_READERS: dict = {}
 
 
-def _field_names(cls) -> tuple[tuple[str, ...], dict]:
-    """A dataclass's field names and its CHOICES, looked up once per class
-    (dataclasses.fields was a third of pack's time)."""
-    got = _FIELD_NAMES.get(cls)
+def _group_reader(cls):
+    """(an attrgetter of a dataclass's fields in order, [(position, choices)] of its
+    string fields), made once per class (dataclasses.fields was a third of pack's time)."""
+    got = _GROUP_READERS.get(cls)
     if got is None:
-        got = _FIELD_NAMES[cls] = (tuple(f.name for f in dataclasses.fields(cls)),
-                                   getattr(cls, "CHOICES", {}))
+        names = tuple(f.name for f in dataclasses.fields(cls))
+        choices = getattr(cls, "CHOICES", {})
+        got = _GROUP_READERS[cls] = (attrgetter(*names),
+                                     [(i, choices[n]) for i, n in enumerate(names) if n in choices])
     return got
 
 
-def _fill_group(rec, obj) -> None:
-    names, choices = _field_names(type(obj))
-    for name in names:
-        v = getattr(obj, name)
-        rec[name] = choices[name].index(v) if name in choices else v
+def _group_values(obj) -> tuple:
+    """The fields of a parameter group in its record's order, strings as their index in
+    the class's CHOICES: what one assignment writes into the group's record."""
+    read, choices = _group_reader(type(obj))
+    values = read(obj)
+    if not isinstance(values, tuple):  # attrgetter of one name
+        values = (values,)
+    if choices:
+        values = list(values)
+        for i, allowed in choices:
+            values[i] = allowed.index(values[i])
+        values = tuple(values)
+    return values
 
 
 def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -> np.ndarray:
@@ -219,14 +231,11 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
         P = new_params()
     # the record as a plain numpy.void (a view of P's memory): its fields are set in C,
     # a recarray record's through numpy's Python-level numpy.record methods
+    # and each group is written by one assignment of its values
     rec = P.view(np.ndarray).view(PARAMS)[0]
-    names, _ = _field_names(type(params))
-    for name in names:
+    for name in _TOP_NAMES:
         v = getattr(params, name)
-        if dataclasses.is_dataclass(v):
-            _fill_group(rec[name], v)
-        else:
-            rec[name] = v
+        rec[name] = _group_values(v) if dataclasses.is_dataclass(v) else v
     T = params.T_s
     c, o, ch = params.controller, params.observers, params.channel
     d = rec["derived"]
@@ -266,7 +275,7 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
 def plant_record(plant) -> np.recarray:
     """A one-record array of a PlantParams, as the kernel's ``params.master`` holds it."""
     P = _records(1, PARAMS.fields["master"][0])
-    _fill_group(P[0], plant)
+    P[0] = _group_values(plant)
     return P
 
 
