@@ -280,3 +280,22 @@ def test_import_core_does_not_import_dask_or_xarray():
     code = "import sys, core; print(sorted(m for m in ('dask', 'distributed', 'xarray') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("scenario", ["wall", "nail"])
+def test_the_kernel_writes_the_same_samples_as_records_and_as_channel_rows(scenario):
+    """store's two layouts (SAMPLE records for sweeps, channels x time rows for
+    core.simulate) hold the same bits in core.CHANNELS order: its row numbers are theirs."""
+    from core.physics.kernel import advance
+
+    sim = core.Simulation(core.SimParams(), scenario)
+    S0, P = sim.S.copy(), sim.P
+    n = 3000
+    rec = new_samples(n)
+    S = S0.copy()
+    assert advance(S, P, rec, 0, n) == n
+    rows = np.empty((len(core.CHANNELS), n))
+    S = S0.copy()
+    assert advance(S, P, rows, 0, n) == n
+    for i, c in enumerate(core.CHANNELS):
+        assert np.array_equal(rows[i], rec[c]), c

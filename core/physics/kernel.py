@@ -55,16 +55,31 @@ from .passivity import TDPA, WAVE, damper, observer, port_energy, wave_master, w
 from .plant import acceleration, actuate, device_force, motor_force, sense
 
 
-def store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+def _rows(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
           target, u_m, u_s, channel_energy):
-    """Write one sample (its channels in core.records.CHANNELS order) at index k of
-    ``out``: the record ``out[k]`` of a SAMPLE array, or the column ``out[:, k]`` of a
-    channels x samples float64 array. The kernel's one output statement; compiled per
-    type of ``out`` (the overload below), plain Python with NUMBA_DISABLE_JIT."""
-    if out.ndim == 2 and out.dtype.names is None:
-        out[:, k] = (t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
-                     target, u_m, u_s, channel_energy)
-        return
+    """:func:`store` into the column ``out[:, k]`` of a channels x samples float64 array (the
+    row numbers are the channels' places in core.records.CHANNELS: a test compares both)."""
+    out[0, k] = t
+    out[1, k] = x_m
+    out[2, k] = x_s
+    out[3, k] = v_m
+    out[4, k] = v_s
+    out[5, k] = f_m
+    out[6, k] = f_s
+    out[7, k] = yank_m
+    out[8, k] = yank_s
+    out[9, k] = f_op
+    out[10, k] = f_env
+    out[11, k] = nail_depth
+    out[12, k] = target
+    out[13, k] = u_m
+    out[14, k] = u_s
+    out[15, k] = channel_energy
+
+
+def _record(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+            target, u_m, u_s, channel_energy):
+    """:func:`store` into the record ``out[k]`` of a SAMPLE array."""
     o = out[k]
     o.t = t
     o.x_m, o.x_s = x_m, x_s
@@ -78,44 +93,23 @@ def store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, 
     o.channel_energy = channel_energy
 
 
+def store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+          target, u_m, u_s, channel_energy):
+    """Write one sample (its channels in core.records.CHANNELS order) at index k of
+    ``out``: the record ``out[k]`` of a SAMPLE array, or the column ``out[:, k]`` of a
+    channels x samples float64 array. The kernel's one output statement; compiled per
+    type of ``out`` (the overload below), plain Python with NUMBA_DISABLE_JIT."""
+    write = _rows if out.ndim == 2 and out.dtype.names is None else _record
+    write(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
+          target, u_m, u_s, channel_energy)
+
+
 @overload(store)
 def _store(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
            target, u_m, u_s, channel_energy):
     if isinstance(out, types.Array) and out.ndim == 2 and isinstance(out.dtype, types.Float):
-        def rows(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
-                 target, u_m, u_s, channel_energy):
-            out[0, k] = t
-            out[1, k] = x_m
-            out[2, k] = x_s
-            out[3, k] = v_m
-            out[4, k] = v_s
-            out[5, k] = f_m
-            out[6, k] = f_s
-            out[7, k] = yank_m
-            out[8, k] = yank_s
-            out[9, k] = f_op
-            out[10, k] = f_env
-            out[11, k] = nail_depth
-            out[12, k] = target
-            out[13, k] = u_m
-            out[14, k] = u_s
-            out[15, k] = channel_energy
-        return rows
-
-    def record(out, k, t, x_m, x_s, v_m, v_s, f_m, f_s, yank_m, yank_s, f_op, f_env, nail_depth,
-               target, u_m, u_s, channel_energy):
-        o = out[k]
-        o.t = t
-        o.x_m, o.x_s = x_m, x_s
-        o.v_m, o.v_s = v_m, v_s
-        o.f_m, o.f_s = f_m, f_s
-        o.yank_m, o.yank_s = yank_m, yank_s
-        o.f_op, o.f_env = f_op, f_env
-        o.nail_depth = nail_depth
-        o.target = target
-        o.u_m, o.u_s = u_m, u_s
-        o.channel_energy = channel_energy
-    return record
+        return _rows
+    return _record
 
 
 @njit(cache=True, inline="always")
