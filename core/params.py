@@ -18,6 +18,7 @@ from typing import ClassVar
 from .physics.architectures import ACCEL_DAMPING_NSPM, ARCHITECTURES, TDPA_ARCHITECTURES, WAVE_ARCHITECTURES
 from .physics.channel import CAPACITY_STEPS
 from .physics.controller import FORCE_CONTROL_MODES, scaled_sigmas
+from .physics.environments import HC_MAX_PENETRATION_M
 from .physics.filters import YANK_SOURCES, check_alpha_beta_gamma
 from .physics.passivity import PASSIVITY_MODES
 
@@ -286,6 +287,14 @@ class EnvironmentParams(_Rules):
     The wood (R0 = 60 N, R1 = 5000 N/m: 100 N at the full 8 mm) takes several strikes at
     the speeds a mouse or gamepad swing reaches (a 70 mm swing in ~0.2 s: 6 strikes; with
     the softer 20 N + 2000 N/m one fast swing drove it home at once).
+    hc_*: a Hunt-Crossley contact (1975) at hc_m, f = max(0, k d^n (1 + lambda v)) for a
+    penetration d = x - hc_m > 0; k = hc_stiffness_Npmn [N/m^n], n = hc_exponent (1-3;
+    1.5 is Hertz's sphere), lambda = hc_damping_spm [s/m] (the damper k lambda d^n grows
+    with the penetration, so the force is continuous at contact). Steel on a stiff block:
+    k = 2.1e6 N/m^1.5, whose local stiffness n k d^(n-1) is 1e5 N/m (the wall's) at
+    1 mm, and lambda = 6.3 s/m: restitution 0.70 at 0.1 m/s (exactly, from
+    lambda v_in - ln(1 + lambda v_in) = -lambda v_out - ln(1 - lambda v_out); the
+    small-speed e ~ 1 - (2/3) lambda v_in would say 0.58).
     """
 
     wall_m: float = 0.03
@@ -300,13 +309,24 @@ class EnvironmentParams(_Rules):
     nail_r1_Npm: float = 5000.0
     nail_length_m: float = 0.008
     wood_stiffness_Npm: float = 5e5
+    hc_m: float = 0.03
+    hc_stiffness_Npmn: float = 2.1e6
+    hc_exponent: float = 1.5
+    hc_damping_spm: float = 6.3
 
     RULES: ClassVar = {
-        "finite": ("wall_m", "spring_m", "nail_m"),
+        "finite": ("wall_m", "spring_m", "nail_m", "hc_m", "hc_exponent"),
         "positive": ("wall_stiffness_Npm", "spring_stiffness_Npm", "nail_stiffness_Npm",
-                     "nail_length_m", "wood_stiffness_Npm"),
-        "nonneg": ("wall_damping_Nspm", "nail_damping_Nspm", "nail_r0_N", "nail_r1_Npm"),
+                     "nail_length_m", "wood_stiffness_Npm", "hc_stiffness_Npmn"),
+        "nonneg": ("wall_damping_Nspm", "nail_damping_Nspm", "nail_r0_N", "nail_r1_Npm",
+                   "hc_damping_spm"),
     }
+    OUTER: ClassVar = {"hc_exponent": {"ge": 1.0, "le": 3.0}}
+
+    def _check(self):
+        if not 1.0 <= self.hc_exponent <= 3.0:
+            raise ValueError(f"hc_exponent={self.hc_exponent!r}: must be within [1, 3] "
+                             f"(1 a linear spring, 1.5 Hertz's sphere)")
 
 
 @dataclass(frozen=True)
@@ -489,6 +509,24 @@ class SimParams:
                     f"{damper}={c!r}: a {mass:g} kg plant on it has damping*dt/m = {c * dt / mass:.4f} "
                     f"with substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1 and "
                     f"damping*dt/m <= 1: raise substeps or lower the damping")
+        # Hunt-Crossley: its local stiffness n k d^(n-1) and damper lambda k d^n grow with
+        # the penetration d; resolve them at the deepest one the contact is meant for
+        d = HC_MAX_PENETRATION_M
+        k_loc = e.hc_exponent * e.hc_stiffness_Npmn * d ** (e.hc_exponent - 1.0)
+        c_loc = e.hc_damping_spm * e.hc_stiffness_Npmn * d ** e.hc_exponent
+        w_dt = math.sqrt(k_loc / s) * dt
+        if w_dt > 1.0:
+            raise ValueError(
+                f"hc_stiffness_Npmn={e.hc_stiffness_Npmn!r}: its local stiffness n k d^(n-1) = "
+                f"{k_loc:.3g} N/m at d = {d * 1e3:g} mm gives a {s:g} kg plant omega*dt = {w_dt:.2f} "
+                f"with substeps={self.substeps}; the physics sub-step resolves omega*dt <= 1: raise "
+                f"substeps or lower the stiffness")
+        if c_loc * dt / s > 1.0:
+            raise ValueError(
+                f"hc_damping_spm={e.hc_damping_spm!r}: its local damping lambda k d^n = {c_loc:.3g} N s/m "
+                f"at d = {d * 1e3:g} mm gives a {s:g} kg plant damping*dt/m = {c_loc * dt / s:.4f} with "
+                f"substeps={self.substeps}; the physics sub-step resolves damping*dt/m <= 1: raise "
+                f"substeps or lower the damping")
 
     @property
     def accel_cutoff_in_use_radps(self) -> float:

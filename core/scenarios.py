@@ -1,16 +1,20 @@
 """Named set-ups: which environment the slave meets, who acts on the master, where both
 start, and (for headless runs) a script of operator-target steps.
 
-=========  ===========  ============  =================================================
-name       environment  operator      what it is
-=========  ===========  ============  =================================================
-free       free         hand          free motion (eq. 27's regime)
-wall       wall         robot         experiment 1: force-controlled operator robot
-                                      pushing 5.8 N through a stiff link, steel at 0.03 m
-spring     spring       hand          pure spring (eq. 11); the hand presses it at 0.1 s
-nail       nail         hammer        experiment 2: hammering hand, nail at 0.05 m
-drag       free         hand          a quick mouse drag: target +20 mm at 0.1 s
-=========  ===========  ============  =================================================
+=============  =============  ========  =============================================
+name           environment    operator  what it is
+=============  =============  ========  =============================================
+free           free           hand      free motion (eq. 27's regime)
+wall           wall           robot     experiment 1: force-controlled operator robot
+                                        pushing 5.8 N through a stiff link, steel at
+                                        0.03 m
+spring         spring         hand      pure spring (eq. 11); the hand presses it at
+                                        0.1 s
+nail           nail           hammer    experiment 2: hammering hand, nail at 0.05 m
+drag           free           hand      a quick mouse drag: target +20 mm at 0.1 s
+hunt_crossley  hunt_crossley  robot     experiment 1 on a Hunt-Crossley contact at
+                                        0.03 m instead of the spring-damper wall
+=============  =============  ========  =============================================
 """
 
 from __future__ import annotations
@@ -64,6 +68,9 @@ SCENARIOS: dict[str, Scenario] = {
                  description="experiment 2: scripted hammering hand, nail in wood at 0.05 m"),
         Scenario("drag", "free", "hand", events=((0.1, 0.02),),
                  description="quick mouse drag: hand target +20 mm at 0.1 s"),
+        Scenario("hunt_crossley", "hunt_crossley", "robot",
+                 description="experiment 1 on a Hunt-Crossley contact: the operator robot holds "
+                             "5.8 N on the master, steel-like contact at 0.03 m"),
     )
 }
 

@@ -10,14 +10,22 @@
   exceeds the wood's resistance R0 + R1 depth it advances so that the two are equal,
   it never springs back, and once driven home (depth = nail length) the head is flush
   with the wood and the face meets a hard wall of the wood's stiffness.
+- ``hunt_crossley``: Hunt and Crossley's (1975) contact at x_c, penetration d = x - x_c,
+  f = max(0, k d^n (1 + lambda v)) for d > 0: the damping is proportional to the
+  penetration, so the force is continuous at contact (no jump of d v at impact, no
+  pull before release) and the restitution falls with the impact speed,
+  e ~ 1 - (2/3) lambda v_in.
 """
 
 from __future__ import annotations
 
 from numba import njit
 
-ENVIRONMENTS = ("free", "wall", "spring", "nail")
-FREE, WALL, SPRING, NAIL = range(len(ENVIRONMENTS))
+# appended only: the codes are in the PARAMS record and the golden traces
+ENVIRONMENTS = ("free", "wall", "spring", "nail", "hunt_crossley")
+FREE, WALL, SPRING, NAIL, HUNT_CROSSLEY = range(len(ENVIRONMENTS))
+# the deepest Hunt-Crossley penetration the sub-step rule resolves (core.params)
+HC_MAX_PENETRATION_M = 5e-3
 
 
 @njit(cache=True, inline="always")
@@ -26,6 +34,15 @@ def contact(pen, v, k, d):
     if pen <= 0.0:
         return 0.0
     f = k * pen + d * v
+    return f if f > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def hunt_crossley(pen, v, k, n, lam):
+    """Hunt-Crossley force k pen^n (1 + lam v) of penetration ``pen``: never pulls."""
+    if pen <= 0.0:
+        return 0.0
+    f = k * pen ** n * (1.0 + lam * v)
     return f if f > 0.0 else 0.0
 
 
@@ -59,4 +76,6 @@ def environment_force(kind, x, v, depth, pe):
     if kind == NAIL:
         return nail_contact(x, v, depth, pe.nail_m, pe.nail_stiffness_Npm, pe.nail_damping_Nspm,
                             pe.nail_r0_N, pe.nail_r1_Npm, pe.nail_length_m, pe.wood_stiffness_Npm)
+    if kind == HUNT_CROSSLEY:
+        return hunt_crossley(x - pe.hc_m, v, pe.hc_stiffness_Npmn, pe.hc_exponent, pe.hc_damping_spm), depth
     return 0.0, depth
