@@ -47,8 +47,10 @@ NICE = 5  # the workers' priority below the server's (0): 10 starved them on a l
 
 def environment_for(params, scenario_environment: str):
     """The linear environment the slave meets in a scenario: the wall (its stiffness and
-    damping), the spring, the nail's contact spring-damper, or free space."""
-    from core.analysis.transparency import Environment
+    damping), the spring, the nail's contact spring-damper, the Hunt-Crossley contact
+    linearised under the operator robot's push (core.analysis.transparency's
+    hunt_crossley_linearised, the one mapping), or free space."""
+    from core.analysis.transparency import Environment, hunt_crossley_linearised
 
     e = params.environment
     if scenario_environment == "wall":
@@ -57,6 +59,8 @@ def environment_for(params, scenario_environment: str):
         return Environment("spring", e.spring_stiffness_Npm)
     if scenario_environment == "nail":
         return Environment("wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)
+    if scenario_environment == "hunt_crossley":
+        return hunt_crossley_linearised(params)
     return Environment("free")
 
 

@@ -14,7 +14,10 @@ An environment F_e = Z_e V_e closes port 2; the operator then feels
     Z_t = F_h / V_h = h11 - h12 h21 Z_e / (1 + h22 Z_e)                         (Lawrence)
 
 and ideal transparency is Z_t = Z_e. For the wall, Z_e(jw) = d + k / (jw); for the
-spring d = 0; free, Z_e = 0 and Z_t = h11.
+spring d = 0; free, Z_e = 0 and Z_t = h11. The Hunt-Crossley contact
+f = k d^n (1 + lambda v) is linearised where a static force F0 holds it
+(:func:`hunt_crossley_linearised`): d0 = (F0/k)^(1/n), stiffness n k d0^(n-1), damping
+lambda k d0^n = lambda F0.
 
 **From the kernel.** One control period is a map of the loop's memory x
 (core.analysis.linearize.memory_fields and the architecture's states) and of the packets each side
@@ -69,6 +72,8 @@ from ..simulation import Simulation
 from .delay_analysis import NO_QUANT, io_indices, period_jacobian, period_map
 
 ENVIRONMENT_KINDS = ("free", "spring", "wall")
+# the names environment_of takes: the kinds and the nonlinear contacts it linearises
+ENVIRONMENT_NAMES = ENVIRONMENT_KINDS + ("hunt_crossley",)
 # a linearisation point whose one-period residual max |F(x) - x| / (1 + |x|) exceeds this
 # is no equilibrium (gravity, a load or friction acting at rest): the response is NaN
 MAX_RESIDUAL = 1e-9
@@ -110,9 +115,27 @@ class Environment:
         return self.damping_Nspm + self.stiffness_Npm / (1j * w) + 0.0 * w
 
 
+def hunt_crossley_linearised(params, force_N: float | None = None) -> Environment:
+    """The Hunt-Crossley contact of ``params.environment``, f = k d^n (1 + lambda v),
+    linearised where a static force F0 = ``force_N`` [N] holds it (default: the operator
+    robot's push ``operator.constant_force_N``, what experiment 1 holds on it): penetration
+    d0 = (F0/k)^(1/n), stiffness df/dd = n k d0^(n-1), damping df/dv = lambda k d0^n
+    = lambda F0. A "wall" Environment (a spring-damper); F0 = 0 gives the free contact
+    (zero stiffness for n > 1)."""
+    e = params.environment
+    f0 = params.operator.constant_force_N if force_N is None else force_N
+    if isinstance(f0, bool) or not isinstance(f0, (int, float)) or not math.isfinite(f0) or f0 < 0:
+        raise ValueError(f"force_N={f0!r}: must be a finite force >= 0 pressing the contact")
+    k, n, lam = e.hc_stiffness_Npmn, e.hc_exponent, e.hc_damping_spm
+    d0 = (f0 / k) ** (1.0 / n)
+    return Environment("wall", n * k * d0 ** (n - 1.0), lam * k * d0 ** n)
+
+
 def environment_of(params, environment) -> Environment:
     """An :class:`Environment` from a name ("free"; "spring" and "wall" with the stiffness
-    and damping of ``params.environment``), a (kind, k[, d]) tuple or an Environment."""
+    and damping of ``params.environment``; "hunt_crossley" linearised under the operator
+    robot's push, :func:`hunt_crossley_linearised`), a (kind, k[, d]) tuple or an
+    Environment."""
     if isinstance(environment, Environment):
         return environment
     e = params.environment
@@ -123,7 +146,9 @@ def environment_of(params, environment) -> Environment:
             return Environment("spring", e.spring_stiffness_Npm)
         if environment == "wall":
             return Environment("wall", e.wall_stiffness_Npm, e.wall_damping_Nspm)
-        raise ValueError(f"environment={environment!r}: must be one of {ENVIRONMENT_KINDS}, a "
+        if environment == "hunt_crossley":
+            return hunt_crossley_linearised(params)
+        raise ValueError(f"environment={environment!r}: must be one of {ENVIRONMENT_NAMES}, a "
                          f"(kind, stiffness_Npm, damping_Nspm) tuple or an Environment "
                          f"(from core.transparency import Environment)")
     if isinstance(environment, (tuple, list)) and 1 <= len(environment) <= 3:
