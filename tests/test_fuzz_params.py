@@ -24,7 +24,10 @@ PARTNERS = {"beta": {"alpha"}, "gamma": {"alpha", "beta"}, "x_min_m": {"x_max_m"
             "delay_s": {"jitter_s", "T_s"},
             **{k: {"substeps", "T_s", "mass_kg"} | _DAMPINGS for k in _STIFFNESSES},
             **{k: {"substeps", "T_s", "mass_kg"} for k in ("coulomb_N", "coulomb_n_N")},
-            **{k: {"T_s"} for k in _CUTOFFS}}
+            **{k: {"T_s"} for k in _CUTOFFS},
+            # the Hunt-Crossley rule: local stiffness n k d^(n-1) and damper lambda k d^n
+            "hc_stiffness_Npmn": {"substeps", "T_s", "mass_kg", "hc_exponent"},
+            "hc_damping_spm": {"substeps", "T_s", "mass_kg", "hc_exponent", "hc_stiffness_Npmn"}}
 
 
 def named_field(msg: str) -> str:
