@@ -25,7 +25,7 @@ from numba import njit
 ENVIRONMENTS = ("free", "wall", "spring", "nail", "hunt_crossley")
 FREE, WALL, SPRING, NAIL, HUNT_CROSSLEY = range(len(ENVIRONMENTS))
 # the deepest Hunt-Crossley penetration the sub-step rule resolves (core.params)
-HC_MAX_PENETRATION_M = 5e-3
+HC_MAX_PENETRATION_M = 2e-3  # 190 N with the defaults; 5 mm would refuse substeps=1
 
 
 @njit(cache=True, inline="always")
