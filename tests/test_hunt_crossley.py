@@ -2,6 +2,7 @@
 Crossley's closed form, the scenario at rest, the sub-step rule and its linearisation."""
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -175,3 +176,18 @@ def test_transparency_and_the_live_tab_use_the_one_mapping():
     assert np.allclose(t.Z_e, env.impedance(2 * np.pi * np.array([1.0, 10.0, 100.0])))
     with pytest.raises(ValueError, match="force_N"):
         hunt_crossley_linearised(P0, -1.0)
+
+
+def test_the_live_app_runs_the_hunt_crossley_scenario_and_draws_it(server):
+    """The scenario dropdown lists it (core.SCENARIOS): the live run, the scene and the
+    panel take it without an error, and the robot's push rests on the contact."""
+    from tests.conftest import wait_for
+
+    c = server.client
+    errors = c.get("/api/state").json()["errors"]
+    assert c.put("/api/scenario", json={"name": "hunt_crossley"}).status_code == 200
+    assert c.put("/api/operator", json={"kind": "robot"}).status_code == 200
+    assert wait_for(lambda: c.get("/api/state").json()["f_env"] > 1.0, timeout=15)
+    time.sleep(0.5)  # a few frames of the viewer (scene and panel rebuilt for it)
+    st = c.get("/api/state").json()
+    assert st["scenario"] == "hunt_crossley" and st["errors"] == errors and st["fault"] == ""

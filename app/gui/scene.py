@@ -156,7 +156,8 @@ class Scene:
     def build_environment(self, environment: str, params: core.SimParams) -> None:
         """(Re)build what the slave meets, for ``environment`` and its parameters."""
         e = params.environment
-        key = (environment, e.wall_m, e.wall_stiffness_Npm, e.spring_m, e.nail_m, e.nail_length_m)
+        key = (environment, e.wall_m, e.wall_stiffness_Npm, e.spring_m, e.nail_m, e.nail_length_m, e.hc_m,
+               e.hc_stiffness_Npmn, e.hc_exponent, e.hc_damping_spm)
         if key == self._env_key:
             return
         self._env_key = key
@@ -195,6 +196,18 @@ class Scene:
                                               position=(x0 + 0.52, Y_SLAVE, 0.35)))
             self.label_env.text = f"spring {e.spring_stiffness_Npm:.3g} N/m"
             self.label_env.position = (x0 + 0.52, Y_SLAVE + 0.35, 1.0)
+        elif environment == "hunt_crossley":
+            # a soft-faced block: the contact stiffens as it is pressed in (k d^n), and its
+            # damping grows with the penetration, so it never pulls at release
+            x0 = W * e.hc_m
+            self._env_nodes.append(sc.add_box("/env/hc_block", color=STEEL, dimensions=(0.3, 0.5, 0.6),
+                                              position=(x0 + 0.17, Y_SLAVE, 0.3)))
+            self._env_nodes.append(sc.add_box("/env/hc_face", color=(90, 140, 200),
+                                              dimensions=(0.04, 0.5, 0.6), position=(x0 + 0.02, Y_SLAVE, 0.3),
+                                              opacity=0.85))
+            self.label_env.text = (f"Hunt-Crossley contact: k d^{e.hc_exponent:g} "
+                                   f"(1 + {e.hc_damping_spm:g} v), k = {e.hc_stiffness_Npmn:.3g}")
+            self.label_env.position = (x0 + 0.17, Y_SLAVE + 0.35, 1.0)
 
     # -- per frame ---------------------------------------------------------------------
     def update(self, s: dict, now: float, impact: float, twin: dict | None, params: core.SimParams,
