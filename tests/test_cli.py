@@ -7,6 +7,8 @@ import sys
 import numpy as np
 import pytest
 
+import core
+
 
 def yanksim(*args):
     return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True)
@@ -42,8 +44,8 @@ def test_bench_json_has_the_figures():
     p = yanksim("bench", "--json", "--quick")
     assert p.returncode == 0, p.stderr
     r = json.loads(p.stdout)
-    assert set(r["steps_per_s"]) == {f"{s}/{m}" for s in ("free", "wall", "spring", "nail", "drag")
-                                     for m in ("P", "PD")}
+    assert set(r["steps_per_s"]) == {f"{s}/{m}" for s in core.SCENARIOS for m in ("P", "PD")}  # every one
+    assert {"free", "wall", "spring", "nail", "drag", "hunt_crossley"} <= set(core.SCENARIOS)
     assert all(v > 0 for v in r["steps_per_s"].values())
     assert r["jit_over_python"] > 1 and r["jit_cached_s"] > 0
 
