@@ -1,4 +1,10 @@
-"""Fixtures: a real `yanksim serve` process on free ports, and headless Chromium.
+"""Fixtures: a real `yanksim serve` process on free ports, and headless Chromium; the
+suite's tiers; numba's cache kept valid.
+
+Tiers (markers registered in pyproject.toml, applied here by what a test uses):
+``browser`` (headless Chromium), ``server`` (a real ``yanksim serve`` process), ``slow``
+(the whole reproduction, or a test marked so for its long runs). While working run the
+fast tier, ``pytest -m "not browser and not slow"``; ``tools/test.sh`` runs everything.
 
 Launching lives in :mod:`tools.launch`, which the measuring scripts in ``tools/`` use too.
 """
@@ -9,7 +15,11 @@ from pathlib import Path
 
 import pytest
 
-from tools.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server
+from tools import numba_cache
+
+numba_cache.use()  # before anything imports numba: a cache keyed by core/'s sources
+
+from tools.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server  # noqa: E402
 
 ARTIFACTS = ROOT / "tests" / "artifacts"
 __all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PROJECT_JS", "Served", "free_port", "open_page",
