@@ -15,11 +15,13 @@ The floor plan (each arrow an import; none goes back):
 - :mod:`core.analysis`: linearisation, delay, transparency, Z-width, contact.
 - :mod:`core.paper`: the paper's experiments.
 - :mod:`core.studies`: parameter studies, here or on a Dask cluster.
+- :mod:`core.plugins`: your own controller or contact model, registered by name and
+  compiled into the kernel's call (:mod:`core.plugin_table` holds what is registered).
 
 physics <- params, records <- simulation <- analysis, paper, studies.
 """
 
-from . import analysis, metrics, paper, physics, records, studies
+from . import analysis, metrics, paper, physics, plugins, records, studies
 from .analysis.transparency import Transparency, transparency  # noqa: I001 (after simulation)
 from .input_log import InputLog, InputRecorder, replay
 from .params import (
@@ -48,5 +50,5 @@ __all__ = [
     "ObserverParams", "OperatorParams", "PlantParams", "SimParams", "SCENARIOS", "Scenario", "get_scenario",
     "InputLog", "InputRecorder", "replay", "Result", "Simulation", "simulate",
     "StudyInterrupted", "study", "sweep", "Transparency", "transparency",
-    "analysis", "metrics", "paper", "physics", "records", "studies",
+    "analysis", "metrics", "paper", "physics", "plugins", "records", "studies",
 ]

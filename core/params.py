@@ -21,6 +21,7 @@ from .physics.controller import FORCE_CONTROL_MODES, scaled_sigmas
 from .physics.environments import HC_MAX_PENETRATION_M
 from .physics.filters import YANK_SOURCES, check_alpha_beta_gamma
 from .physics.passivity import PASSIVITY_MODES
+from . import plugin_table  # noqa: I001 (the table of plugins; it imports only core.physics)
 
 
 def _num(obj, name: str) -> float:
@@ -69,6 +70,9 @@ class _Rules:
 
     RULES: ClassVar[dict[str, tuple[str, ...]]] = {}
     CHOICES: ClassVar[dict[str, tuple[str, ...]]] = {}
+    # fields whose choices grow with the plugins registered (core.plugin_table): the
+    # built-in CHOICES, then these; a plugin packs as the code after the built-ins
+    OPEN_CHOICES: ClassVar[dict] = {}
 
     def __post_init__(self):
         r = self.RULES
@@ -79,6 +83,8 @@ class _Rules:
         for n in r.get("nyquist", ()):
             _below_nyquist(self, n, CONTROL_PERIOD_S)
         for n, allowed in self.CHOICES.items():
+            if n in self.OPEN_CHOICES:
+                allowed = self.OPEN_CHOICES[n]()
             if getattr(self, n) not in allowed:
                 raise ValueError(f"{n}={getattr(self, n)!r}: must be one of {allowed}")
         self._check()
@@ -378,6 +384,7 @@ class ChannelParams(_Rules):
                        "positive": ("wave_impedance", "position_scale", "force_scale"),
                        "finite": ("loss",)}
     CHOICES: ClassVar = {"architecture": ARCHITECTURES, "passivity": PASSIVITY_MODES}
+    OPEN_CHOICES: ClassVar = {"architecture": plugin_table.architectures}
     OUTER: ClassVar = {"loss": {"ge": 0.0, "le": 1.0}, "seed": {"ge": 0, "lt": 2 ** 63},
                        "accel_cutoff_radps": {"ge": 0.0, "lt": math.pi / CONTROL_PERIOD_S}}
 
@@ -388,7 +395,8 @@ class ChannelParams(_Rules):
         sd = self.seed
         if isinstance(sd, bool) or not isinstance(sd, int) or not 0 <= sd < 2 ** 63:
             raise ValueError(f"seed={sd!r}: must be an integer in [0, 2**63)")
-        if self.passivity == "tdpa" and self.architecture not in TDPA_ARCHITECTURES:
+        if self.passivity == "tdpa" and self.architecture in ARCHITECTURES \
+                and self.architecture not in TDPA_ARCHITECTURES:
             raise ValueError(f"passivity='tdpa' with architecture={self.architecture!r}: its master "
                              f"shows only the slave's force, zero in free motion, so no energy enters "
                              f"at the master's motor and a passive controller could never move the "
@@ -433,6 +441,7 @@ class SimParams:
     operator: OperatorParams = field(default_factory=OperatorParams)
     environment: EnvironmentParams = field(default_factory=EnvironmentParams)
     channel: ChannelParams = field(default_factory=ChannelParams)
+    plugin_values: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self):
         if _num(self, "T_s") != CONTROL_PERIOD_S:
@@ -455,6 +464,7 @@ class SimParams:
                            (self.channel, "accel_cutoff_radps")):
                 _below_nyquist(obj, n, self.T_s)
         self.channel.check_capacity(self.T_s)
+        self._check_plugin_values()
         if self.operator.hammer_period_s < 2.0 * self.T_s:
             raise ValueError(f"hammer_period_s={self.operator.hammer_period_s!r}: must be >= 2 T_s = "
                              f"{2.0 * self.T_s:g} s (a swing the control loop can represent)")
@@ -528,6 +538,29 @@ class SimParams:
                 f"substeps={self.substeps}; the physics sub-step resolves damping*dt/m <= 1: raise "
                 f"substeps or lower the damping")
 
+    def _check_plugin_values(self) -> None:
+        """plugin_values: (dotted name, value) pairs of registered plugins' parameters
+        (core.plugin_table), each within its rule; stored sorted, as floats."""
+        pv = self.plugin_values
+        if isinstance(pv, dict):
+            pv = tuple(pv.items())
+        if not isinstance(pv, (tuple, list)) or not all(isinstance(x, (tuple, list)) and len(x) == 2
+                                                       for x in pv):
+            raise ValueError(f"plugin_values={pv!r}: must be (name, value) pairs")
+        out = {}
+        for name, value in pv:
+            q = plugin_table.param(name) if isinstance(name, str) else None
+            if q is None:
+                raise ValueError(f"{name!r}: unknown parameter (no registered plugin has it: see "
+                                 f"SimParams().flat() for the names)")
+            out[name] = q.check(value, name)
+        object.__setattr__(self, "plugin_values", tuple(sorted(out.items())))
+
+    def plugin_vector(self, plugin) -> list[float]:
+        """The parameter vector of a registered plugin (core.plugin_table) in its spec's
+        order: the values set here, else the defaults."""
+        return plugin_table.values(plugin, dict(self.plugin_values))
+
     @property
     def accel_cutoff_in_use_radps(self) -> float:
         """The four-channel's acceleration-estimate cut-off g_a [rad/s] the kernel uses:
@@ -543,6 +576,7 @@ class SimParams:
         """Nested plain dict (JSON-ready)."""
         d = dataclasses.asdict(self)
         d["controller"]["eta"] = self.controller.eta
+        d["plugin_values"] = dict(self.plugin_values)
         return d
 
     def flat(self) -> dict[str, object]:
@@ -550,11 +584,17 @@ class SimParams:
         out: dict[str, object] = {}
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "plugin_values":
+                continue
             if dataclasses.is_dataclass(v):
                 for g in fields(v):
                     out[f"{f.name}.{g.name}"] = getattr(v, g.name)
             else:
                 out[f.name] = v
+        given = dict(self.plugin_values)
+        for pl in (*plugin_table.controllers().values(), *plugin_table.contacts().values()):
+            for q in pl.params:
+                out[f"{pl.name}.{q.name}"] = given.get(f"{pl.name}.{q.name}", q.default)
         return out
 
     def replace(self, **changes) -> SimParams:
@@ -565,9 +605,16 @@ class SimParams:
         groups: dict[str, dict] = {}
         top: dict = {}
         eta = None
+        plugin = dict(self.plugin_values)
         for key, value in changes.items():
             if key == "eta" or key == "controller.eta":
                 eta = value
+                continue
+            if key == "plugin_values":
+                plugin.update(dict(value))
+                continue
+            if plugin_table.param(key) is not None:
+                plugin[key] = value
                 continue
             path = resolve_name(key)
             if "." in path:
@@ -577,13 +624,15 @@ class SimParams:
                 top[path] = value
         for g, kw in groups.items():
             top[g] = replace(getattr(self, g), **kw)
+        if plugin != dict(self.plugin_values):
+            top["plugin_values"] = tuple(plugin.items())
         new = replace(self, **top)
         if eta is not None:
             new = dataclasses.replace(new, controller=new.controller.with_eta(eta))
         return new
 
 
-GROUPS = tuple(f.name for f in fields(SimParams) if f.name not in ("T_s", "substeps"))
+GROUPS = tuple(f.name for f in fields(SimParams) if f.name not in ("T_s", "substeps", "plugin_values"))
 
 
 def _name_table() -> dict[str, str]:
@@ -611,14 +660,18 @@ def resolve_name(name: str) -> str:
     """Dotted path of a parameter name; ValueError for unknown or ambiguous names."""
     if name in _NAMES:
         return _NAMES[name]
+    if plugin_table.param(name) is not None:
+        return name
     if name.split(".")[-1] in {f.name for f in fields(PlantParams)}:
         raise ValueError(f"{name!r}: ambiguous, say master.{name}, slave.{name} or robot.{name}")
     raise ValueError(f"{name!r}: unknown parameter (see SimParams().flat() for the names)")
 
 
 def parameter_names() -> list[str]:
-    """All names replace() accepts."""
-    return sorted(set(_NAMES) | {"eta"})
+    """All names replace() accepts (the registered plugins' parameters included)."""
+    plugins = {f"{pl.name}.{q.name}" for pl in (*plugin_table.controllers().values(),
+                                                  *plugin_table.contacts().values()) for q in pl.params}
+    return sorted(set(_NAMES) | {"eta"} | plugins)
 
 
 def constraints(path: str) -> dict:
@@ -626,6 +679,9 @@ def constraints(path: str) -> dict:
     {"gt": 0}, {"ge": 0}, {"gt": 0, "lt": pi/T} or {"choices": (...)}; {} if none."""
     if "." not in path:
         return {"ge": 1, "le": 1000} if path == "substeps" else {}
+    q = plugin_table.param(path)
+    if q is not None:
+        return q.bounds()
     group, name = path.split(".")
     cls = type(getattr(SimParams(), group))
     if name in getattr(cls, "OUTER", {}):
@@ -635,5 +691,5 @@ def constraints(path: str) -> dict:
             return {"positive": {"gt": 0.0}, "nonneg": {"ge": 0.0}, "finite": {},
                     "nyquist": {"gt": 0.0, "lt": math.pi / CONTROL_PERIOD_S}}[rule]
     if name in cls.CHOICES:
-        return {"choices": cls.CHOICES[name]}
+        return {"choices": cls.OPEN_CHOICES[name]() if name in cls.OPEN_CHOICES else cls.CHOICES[name]}
     return {}

@@ -36,7 +36,10 @@ import numpy as np
 
 from .physics.channel import N_COLS, N_SLOTS, steps
 from .physics.controller import scaled_sigmas
-from .physics.environments import ENVIRONMENTS
+from . import plugin_table
+from .physics.architectures import ARCHITECTURES
+from .physics.environments import ENVIRONMENTS, PLUGIN_ENVIRONMENT
+from .physics.native import CONTACT_PARAMS, CONTACT_STATE, LAW_PARAMS, LAW_STATE
 from .physics.operators import OPERATORS
 
 F8, I8, U8 = np.float64, np.int64, np.uint64
@@ -76,6 +79,10 @@ LINK = np.dtype([
     ("e_wave", F8),        # wave mode: energy the wave channel has taken in, sum T (F_m v_m - F_s v_sd) [J]
     ("acc_m", F8), ("vprev_m", F8),  # four-channel: the master's estimate of the slave's
     ("acc_s", F8), ("vprev_s", F8),  # acceleration and the velocity it last received; the slave's
+    # a controller plugin's state (core.plugins): each side's law keeps its own
+    *[(f"law_m{i}", F8) for i in range(LAW_STATE)], *[(f"law_s{i}", F8) for i in range(LAW_STATE)],
+    *[(f"contact{i}", F8) for i in range(CONTACT_STATE)],  # a contact plugin's state
+    ("plugin_fault", I8),  # 1: a plugin returned a non-finite value (core.physics.guard.PLUGIN)
     ("s2m", LINK_DIR),     # slave -> master: what the master receives
     ("m2s", LINK_DIR),     # master -> slave
 ], align=True)
@@ -141,6 +148,16 @@ DERIVED = np.dtype([
     ("a_acc", F8),         # four-channel: 1 - exp(-g_a T) of the acceleration estimate
 ], align=True)
 
+PLUGIN = np.dtype([  # the plugins in use (core.plugins), written by pack from the registry
+    ("law_m", I8), ("law_s", I8),      # addresses of the sides' compiled laws (0: none)
+    ("accel_m", I8), ("accel_s", I8),  # 1: the side's law gives an acceleration (DOB on)
+    ("n_law_state", I8),               # state variables each side's law keeps
+    ("contact", I8),                   # address of the compiled contact model (0: none)
+    ("n_contact_state", I8),           # state variables the contact model keeps
+    *[(f"l{i}", F8) for i in range(LAW_PARAMS)],      # the law's parameters, spec order
+    *[(f"c{i}", F8) for i in range(CONTACT_PARAMS)],  # the contact model's
+], align=True)
+
 
 def _group_dtype(cls) -> np.dtype:
     """A record with one 8-byte field per dataclass field: float, int, or the index of a
@@ -160,16 +177,19 @@ def _params_dtype() -> np.dtype:
     inst = SimParams()
     for f in dataclasses.fields(SimParams):
         v = getattr(inst, f.name)
+        if f.name == "plugin_values":  # packed into the plugin record
+            continue
         if dataclasses.is_dataclass(v):
             out.append((f.name, _group_dtype(type(v))))
         else:
             out.append((f.name, I8 if isinstance(v, int) else F8))
     out.append(("derived", DERIVED))
+    out.append(("plugin", PLUGIN))
     return np.dtype(out, align=True)
 
 
 PARAMS = _params_dtype()
-_TOP_NAMES = tuple(n for n in PARAMS.names if n != "derived")  # SimParams' fields, in order
+_TOP_NAMES = tuple(n for n in PARAMS.names if n not in ("derived", "plugin"))  # SimParams' fields
 
 
 def _records(n: int, dtype: np.dtype) -> np.recarray:
@@ -219,7 +239,9 @@ def _group_values(obj) -> tuple:
     if choices:
         values = list(values)
         for i, allowed in choices:
-            values[i] = allowed.index(values[i])
+            # a plugin's name (validated against the table) packs as the code after the
+            # built-ins: core.physics.architectures.PLUGIN
+            values[i] = allowed.index(values[i]) if values[i] in allowed else len(allowed)
         values = tuple(values)
     return values
 
@@ -251,7 +273,8 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
     d["a_reac"] = 1.0 - math.exp(-o.g_reac_radps * T)
     d["a_lp"] = math.exp(-params.filter.lp_cutoff_radps * T)
     d["a_target"] = 1.0 - math.exp(-T / params.operator.hand_target_tau_s)
-    d["environment"] = ENVIRONMENTS.index(environment)
+    d["environment"] = ENVIRONMENTS.index(environment) if environment in ENVIRONMENTS else PLUGIN_ENVIRONMENT
+    rec["plugin"] = _plugin_values(params, environment)
     d["operator"] = OPERATORS.index(operator)
     d["delay_steps"] = steps(ch.delay_s, T)
     d["jitter_steps"] = steps(ch.jitter_s, T)
@@ -270,6 +293,29 @@ def pack(params, environment: str, operator: str, P: np.ndarray | None = None) -
                          f"must be finite; with these parameters not finite: {', '.join(bad)} (a product "
                          "or ratio of parameters beyond float range, in core.records.pack)")
     return P
+
+
+def _plugin_values(params, environment: str) -> tuple:
+    """The plugin record's values (:data:`PLUGIN`): the addresses and parameters of the
+    channel's controller plugin and the environment's contact plugin, from this process's
+    table (core.plugin_table); zeros for the built-ins."""
+    law_m = law_s = acc_m = acc_s = n_law = address = n_contact = 0
+    law = [0.0] * LAW_PARAMS
+    cont = [0.0] * CONTACT_PARAMS
+    arch = params.channel.architecture
+    if arch not in ARCHITECTURES:
+        pl = plugin_table.controller(arch)
+        law_m, law_s = pl.addresses
+        acc_m, acc_s = (int(s == "acceleration") for s in pl.sides)
+        n_law = pl.n_state
+        v = params.plugin_vector(pl)
+        law[:len(v)] = v
+    if environment not in ENVIRONMENTS:
+        pc = plugin_table.contact(environment)
+        address, n_contact = pc.address, pc.n_state
+        v = params.plugin_vector(pc)
+        cont[:len(v)] = v
+    return (law_m, law_s, acc_m, acc_s, n_law, address, n_contact, *law, *cont)
 
 
 def plant_record(plant) -> np.recarray:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .physics.environments import ENVIRONMENTS
+from . import plugin_table
 from .physics.operators import OPERATORS
 
 
@@ -43,8 +43,10 @@ class Scenario:
     description: str = ""
 
     def __post_init__(self):
-        if self.environment not in ENVIRONMENTS:
-            raise ValueError(f"environment={self.environment!r}: must be one of {list(ENVIRONMENTS)}")
+        if self.environment not in plugin_table.environments():
+            raise ValueError(f"environment={self.environment!r}: must be one of "
+                             f"{list(plugin_table.environments())} (a contact plugin must be registered "
+                             f"first: core.plugins)")
         if self.operator not in OPERATORS:
             raise ValueError(f"operator={self.operator!r}: must be one of {list(OPERATORS)}")
         for name in ("x_m0", "x_s0"):

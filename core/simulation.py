@@ -348,6 +348,7 @@ class Simulation:
         """Forget the guard's last fault, so the kernel runs again."""
         self.S[0].fault = 0
         self.S[0].fault_step = 0
+        self.S[0].link.plugin_fault = 0
 
 
 def _operator_name(kind) -> str:
@@ -357,17 +358,22 @@ def _operator_name(kind) -> str:
 
 
 def simulate(scenario: str | Scenario = "wall", force_control: str = "PD", duration: float = 1.0,
-             params: SimParams | None = None, operator: str | None = None, **overrides) -> Result:
+             params: SimParams | None = None, operator: str | None = None, environment: str | None = None,
+             **overrides) -> Result:
     """One headless run. ``overrides`` are parameter names (``y1``, ``w2``, ``eta``,
-    ``alpha``, ``slave.mass_kg``, ...) and the initial positions ``x_m0``, ``x_s0``;
-    ``operator`` replaces the scenario's (e.g. ``"constant"`` for a pure force source in
-    the wall scenario, whose default is the operator ``"robot"``).
+    ``alpha``, ``slave.mass_kg``, ``architecture``, a plugin's ``"my_law.kp"``, ...) and
+    the initial positions ``x_m0``, ``x_s0``; ``operator`` replaces the scenario's (e.g.
+    ``"constant"`` for a pure force source in the wall scenario, whose default is the
+    operator ``"robot"``), ``environment`` its environment (a built-in or a registered
+    contact plugin, core.plugins).
 
     >>> r = simulate("wall", "P", duration=2.0)
     >>> r.f_s.max()
     """
     sc = get_scenario(scenario)
     x0 = {k: overrides.pop(k) for k in ("x_m0", "x_s0") if k in overrides}
+    if environment is not None:
+        x0["environment"] = environment
     if x0:
         sc = dataclasses.replace(sc, **x0)
     p = (params or SimParams()).replace(force_control=force_control, **overrides)

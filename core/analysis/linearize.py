@@ -37,6 +37,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numba import njit
 
+from ..physics.architectures import PLUGIN
+from ..physics.environments import PLUGIN_ENVIRONMENT
 from ..physics.filters import EULER_LP
 from ..physics.kernel import advance
 from ..physics.operators import HAMMER, HAND, ROBOT
@@ -68,7 +70,8 @@ def memory_fields(P) -> list[str]:
     """Dotted names of the state fields that carry state from one period to the next
     and feed back. The Euler + low-pass states are included only when they are the yank
     source, the hand target's lag only when a hand is the operator, the operator
-    robot's plant only when it is the operator (otherwise they are decoupled)."""
+    robot's plant only when it is the operator (otherwise they are decoupled), and the
+    state a plugin declares (core.plugin_table)."""
     p = P[0]
     names = []
     for side in ("master", "slave"):
@@ -80,6 +83,11 @@ def memory_fields(P) -> list[str]:
         names.append("target")
     if op == ROBOT:
         names += [f"robot.{q}" for q in _ROBOT_MEMORY]
+    # a plugin's declared state (core.plugin_table): its laws' and its contact model's
+    n = p.plugin.n_law_state if p.channel.architecture == PLUGIN else 0
+    names += [f"link.law_{side}{i}" for side in ("m", "s") for i in range(n)]
+    if p.derived.environment == PLUGIN_ENVIRONMENT:
+        names += [f"link.contact{i}" for i in range(p.plugin.n_contact_state)]
     return names
 
 

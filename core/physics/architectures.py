@@ -90,6 +90,7 @@ from .controller import desired_accelerations
 
 ARCHITECTURES = ("acceleration", "position-position", "force-position", "four-channel")
 ACCELERATION, POSITION_POSITION, FORCE_POSITION, FOUR_CHANNEL = range(len(ARCHITECTURES))
+PLUGIN = len(ARCHITECTURES)  # the code of every controller plugin (core.plugins): the law is data
 # the architectures whose channel can carry wave variables: velocity forward, and back a
 # force that depends on it (the slave servo's). force-position returns a sensed force the
 # velocity command does not move: its waves would reflect at both ends without loss.

@@ -24,6 +24,7 @@ from numba import njit
 # appended only: the codes are in the PARAMS record and the golden traces
 ENVIRONMENTS = ("free", "wall", "spring", "nail", "hunt_crossley")
 FREE, WALL, SPRING, NAIL, HUNT_CROSSLEY = range(len(ENVIRONMENTS))
+PLUGIN_ENVIRONMENT = 1000  # the code of every contact plugin (core.plugins), clear of appended ones
 # the deepest Hunt-Crossley penetration the sub-step rule resolves (core.params)
 HC_MAX_PENETRATION_M = 2e-3  # 190 N with the defaults; 5 mm would refuse substeps=1
 

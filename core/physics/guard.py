@@ -16,13 +16,14 @@ X_MARGIN_M = 0.05  # beyond an end stop
 V_LIMIT_MPS = 20.0  # no 10 N motor gets here
 F_LIMIT_N = 1e4  # no estimate of a sane contact gets here
 
-NONE, NONFINITE, POSITION, VELOCITY, FORCE = 0, 1, 2, 3, 4
+NONE, NONFINITE, POSITION, VELOCITY, FORCE, PLUGIN_OUTPUT = 0, 1, 2, 3, 4, 5
 FAULTS = {
     NONE: "",
     NONFINITE: "non-finite state",
     POSITION: f"position more than {100 * X_MARGIN_M:g} cm beyond an end stop",
     VELOCITY: f"velocity beyond {V_LIMIT_MPS:g} m/s",
     FORCE: f"force estimate beyond {F_LIMIT_N:g} N",
+    PLUGIN_OUTPUT: "a plugin (core.plugins) returned a non-finite command or force",
 }
 
 

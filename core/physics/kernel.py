@@ -31,6 +31,8 @@ It returns the number of periods completed; ``S[0].fault`` holds the fault code.
 
 from __future__ import annotations
 
+import math
+
 from numba import njit, types
 from numba.extending import overload
 
@@ -38,6 +40,7 @@ from .architectures import (
     ACCELERATION,
     FORCE_POSITION,
     FOUR_CHANNEL,
+    PLUGIN,
     acceleration_master,
     acceleration_slave,
     lag_derivative,
@@ -46,9 +49,10 @@ from .architectures import (
 )
 from .channel import transfer
 from .controller import desired_accelerations
-from .environments import environment_force
+from .environments import PLUGIN_ENVIRONMENT, environment_force
 from .filters import EULER_LP, yank_step
-from .guard import NONE, plant_fault
+from .guard import NONE, PLUGIN_OUTPUT, plant_fault
+from .native import call_contact, call_law
 from .observers import estimate_forces
 from .operators import HAMMER, ROBOT, hammer_target, operator_force, robot_acceleration
 from .passivity import TDPA, WAVE, damper, observer, port_energy, wave_master, wave_slave
@@ -118,6 +122,43 @@ def _estimate(ps, pp, p, a_v, inv_T):
     d = p.derived
     sense(ps, pp, inv_T, a_v)
     estimate_forces(ps, pp, p.observers.g_dis_radps, p.observers.g_reac_radps, d.a_dis, d.a_reac)
+
+
+@njit(cache=True)
+def plugin_laws(lk, pl, m, sl, T, x_s, v_s, f_s, y_s, x_m, v_m, f_m, y_m, mn_m, mn_s):
+    """A controller plugin's two laws (core.plugins), each on its own side's signals and
+    what that side holds of the other's: the commands (c_m, c_s) [N], m_n a on an
+    acceleration side (the law gives a). A non-finite command is replaced by 0 and flags
+    ``plugin_fault``, which the guard reports (core.physics.guard.PLUGIN_OUTPUT)."""
+    c_m, lk.law_m0, lk.law_m1, lk.law_m2, lk.law_m3 = call_law(pl.law_m, (
+        m.x_enc, m.v_est, m.f, m.yank, m.f_dis, x_s, v_s, f_s, y_s, T,
+        lk.law_m0, lk.law_m1, lk.law_m2, lk.law_m3,
+        pl.l0, pl.l1, pl.l2, pl.l3, pl.l4, pl.l5, pl.l6, pl.l7))
+    c_s, lk.law_s0, lk.law_s1, lk.law_s2, lk.law_s3 = call_law(pl.law_s, (
+        sl.x_enc, sl.v_est, sl.f, sl.yank, sl.f_dis, x_m, v_m, f_m, y_m, T,
+        lk.law_s0, lk.law_s1, lk.law_s2, lk.law_s3,
+        pl.l0, pl.l1, pl.l2, pl.l3, pl.l4, pl.l5, pl.l6, pl.l7))
+    if pl.accel_m != 0:
+        c_m = mn_m * c_m
+    if pl.accel_s != 0:
+        c_s = mn_s * c_s
+    if not (math.isfinite(c_m) and math.isfinite(c_s)):
+        lk.plugin_fault = 1
+        return 0.0, 0.0
+    return c_m, c_s
+
+
+@njit(cache=True)
+def plugin_contact(lk, pl, x, v, dt):
+    """A contact plugin's force on the slave [N] (against +x) at (x, v) for a sub-step dt,
+    its state kept in ``lk.contact*``. Non-finite: 0, and ``plugin_fault`` flagged."""
+    f, c0, c1 = call_contact(pl.contact, (x, v, dt, lk.contact0, lk.contact1, pl.c0, pl.c1, pl.c2,
+                                          pl.c3, pl.c4, pl.c5, pl.c6, pl.c7))
+    if not math.isfinite(f):
+        lk.plugin_fault = 1
+        return 0.0
+    lk.contact0, lk.contact1 = c0, c1
+    return f
 
 
 @njit(cache=True, inline="always")
@@ -193,6 +234,10 @@ def bilateral(s, p, T, inv_T):
                + p.master.viscous_n_Nspm * v_s + d.pp_m * m.f - d.pp_s * f_s)
         c_s = (position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s) + mn_s * lk.acc_s
                + p.slave.viscous_n_Nspm * v_m + d.pp_s * sl.f - d.pp_m * f_m)
+    elif arch == PLUGIN:
+        c_m, c_s = plugin_laws(lk, p.plugin, m, sl, T, x_s, v_s, f_s, y_s, x_m, v_m, f_m, y_m, mn_m, mn_s)
+        dob_m = p.plugin.accel_m != 0
+        dob_s = p.plugin.accel_s != 0
     else:  # position-position
         c_m = -d.pp_m * position_pd(m.x_enc - x_s, m.v_est - v_s, c, mn_m)
         c_s = d.pp_s * position_pd(x_m - sl.x_enc, v_m - sl.v_est, c, mn_s)
@@ -246,7 +291,10 @@ def physics(s, p, u_m, u_s, u_r, x_t):
     f_env0 = 0.0
     for j in range(p.substeps):
         f_op = operator_force(op, x_t, xm, vm, xr, vr, po)
-        f_env, depth = environment_force(env, xs, vs, depth, p.environment)
+        if env == PLUGIN_ENVIRONMENT:
+            f_env = plugin_contact(s.link, p.plugin, xs, vs, dt)
+        else:
+            f_env, depth = environment_force(env, xs, vs, depth, p.environment)
         if j == 0:
             f_op0 = f_op
             f_env0 = f_env
@@ -309,6 +357,8 @@ def control_period(s, p, out, k):
         fault = plant_fault(sl, p.slave)
     if fault == NONE and op == ROBOT:
         fault = plant_fault(rb, p.robot)
+    if fault == NONE and lk.plugin_fault != 0:
+        fault = PLUGIN_OUTPUT
     return fault
 
 
