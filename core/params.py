@@ -646,7 +646,7 @@ def _name_table() -> dict[str, str]:
                 if g.name in table and table[g.name] != full:
                     dup.add(g.name)
                 table.setdefault(g.name, full)
-        else:
+        elif f.name != "plugin_values":  # its names are the plugins' (core.plugin_table)
             table[f.name] = f.name
     for d in dup:
         del table[d]  # master/slave fields must be dotted

@@ -90,16 +90,6 @@ def _probe(owner: str, runs) -> None:
                              f"(at most {PROBE_SPEED_MPS:g} m/s)")
 
 
-def _register(plugin, runs, check: bool) -> None:
-    plugin_table.add(plugin)
-    try:
-        if check:
-            _probe(f"{type(plugin).__name__[:-6].lower()} plugin {plugin.name!r}", runs)
-    except BaseException:
-        plugin_table.remove(plugin.name)
-        raise
-
-
 def register_controller(name: str, master, slave=None, params=(), sides=("acceleration", "acceleration"),
                         n_state: int = 0, doc: str = "", check: bool = True) -> ControllerPlugin:
     """Register a bilateral law as the architecture ``name`` (see the module doc).
@@ -112,7 +102,13 @@ def register_controller(name: str, master, slave=None, params=(), sides=("accele
     registering. Returns the plugin; ValueError, and nothing registered, if refused."""
     pl = plugin_table.build_controller(name, master, master if slave is None else slave, params, sides,
                                        n_state, doc, _origin())
-    _register(pl, [(sc, dur, {"architecture": name}) for sc, dur in PROBES], check)
+    plugin_table.add(pl)
+    try:
+        if check:
+            _probe(f"controller plugin {name!r}", [(sc, dur, {"architecture": name}) for sc, dur in PROBES])
+    except BaseException:
+        plugin_table.remove(name)
+        raise
     return pl
 
 
@@ -125,15 +121,19 @@ def register_contact(name: str, force, params=(), n_state: int = 0, doc: str = "
     master as in experiment 1 (the probe runs it). Returns the plugin; ValueError, and
     nothing registered, if refused."""
     pl = plugin_table.build_contact(name, force, params, n_state, doc, _origin())
-    sc = Scenario(name, name, "robot", description=doc.split("\n")[0] if doc else
-                  f"the operator robot holds 5.8 N on the master; the slave meets the contact plugin {name!r}")
-    added = scenario and name not in SCENARIOS
-    if added:
-        SCENARIOS[name] = sc
-        _OWN_SCENARIOS.add(name)
+    plugin_table.add(pl)
+    added = False
     try:
-        _register(pl, [(sc, PROBES[1][1], {})], check)
+        sc = Scenario(name, name, "robot", description=doc.split("\n")[0] if doc else
+                      f"the operator robot holds 5.8 N on the master; the slave meets the contact {name!r}")
+        added = scenario and name not in SCENARIOS
+        if added:
+            SCENARIOS[name] = sc
+            _OWN_SCENARIOS.add(name)
+        if check:
+            _probe(f"contact plugin {name!r}", [(sc, PROBES[1][1], {})])
     except BaseException:
+        plugin_table.remove(name)
         if added:
             del SCENARIOS[name]
             _OWN_SCENARIOS.discard(name)
