@@ -540,7 +540,8 @@ class SimParams:
 
     def _check_plugin_values(self) -> None:
         """plugin_values: (dotted name, value) pairs of registered plugins' parameters
-        (core.plugin_table), each within its rule; stored sorted, as floats."""
+        (core.plugin_table), each within its rule; stored sorted, as floats, and only
+        those that differ from their plugin's default."""
         pv = self.plugin_values
         if isinstance(pv, dict):
             pv = tuple(pv.items())
@@ -553,7 +554,9 @@ class SimParams:
             if q is None:
                 raise ValueError(f"{name!r}: unknown parameter (no registered plugin has it: see "
                                  f"SimParams().flat() for the names)")
-            out[name] = q.check(value, name)
+            v = q.check(value, name)
+            if v != q.default:  # only what differs from the defaults: equal sets compare equal
+                out[name] = v
         object.__setattr__(self, "plugin_values", tuple(sorted(out.items())))
 
     def plugin_vector(self, plugin) -> list[float]:

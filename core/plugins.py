@@ -25,8 +25,9 @@ in the loop. **What is checked** before a plugin is registered: its name, its pa
 spec (at most 8 parameters, each with a finite default inside its rule), the number of
 arguments, that it compiles for float64 arrays and numbers returning a float, and then
 two probe runs (:data:`PROBES`) with its defaults: a run that faults (a non-finite
-command, a runaway the guard stops) or that still moves faster than
-:data:`PROBE_SPEED_MPS` at its end is refused, with a message that names the plugin
+command, a runaway the guard stops), that ends with a device pinned beyond its travel
+(at an end stop) or that still moves faster than :data:`PROBE_SPEED_MPS` at its end is
+refused, with a message that names the plugin
 and what happened. Nothing is registered unless every check passed.
 """
 
@@ -40,6 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import params as core_params
 from . import plugin_table
 from .plugin_table import (
     CONTACT_SIGNATURE,
@@ -81,6 +83,14 @@ def _probe(owner: str, runs) -> None:
             at = f"t = {r.t[-1]:.4f} s" if len(r.t) else "its first period"
             raise ValueError(f"{owner}: refused, its probe run {getattr(scenario, 'name', scenario)!r} "
                              f"({duration:g} s, the defaults) stopped at {at}: {r.fault}")
+        p = kw.get("params") or core_params.SimParams()
+        for side, x in (("master", r.x_m[-1]), ("slave", r.x_s[-1])):
+            pp = getattr(p, side)
+            if not pp.x_min_m < x < pp.x_max_m:
+                raise ValueError(f"{owner}: refused as diverging: its probe run "
+                                 f"{getattr(scenario, 'name', scenario)!r} ({duration:g} s, the defaults) "
+                                 f"ends with the {side} at x = {x * 1e3:.1f} mm, pinned beyond its travel "
+                                 f"[{pp.x_min_m * 1e3:g}, {pp.x_max_m * 1e3:g}] mm")
         tail = max(1, len(r.t) // 10)
         speed = float(max(np.max(np.abs(r.v_m[-tail:])), np.max(np.abs(r.v_s[-tail:]))))
         if not math.isfinite(speed) or speed > PROBE_SPEED_MPS:

@@ -66,6 +66,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..physics.native import CONTACT_STATE
+from ..plugin_table import contact, contacts
 from ..records import PARAMS, flat_index
 from ..scenarios import Scenario
 from ..simulation import Simulation
@@ -73,7 +75,7 @@ from .delay_analysis import NO_QUANT, io_indices, period_jacobian, period_map
 
 ENVIRONMENT_KINDS = ("free", "spring", "wall")
 # the names environment_of takes: the kinds and the nonlinear contacts it linearises
-ENVIRONMENT_NAMES = ENVIRONMENT_KINDS + ("hunt_crossley",)
+ENVIRONMENT_NAMES = ENVIRONMENT_KINDS + ("nail", "hunt_crossley")  # and any contact plugin
 # a linearisation point whose one-period residual max |F(x) - x| / (1 + |x|) exceeds this
 # is no equilibrium (gravity, a load or friction acting at rest): the response is NaN
 MAX_RESIDUAL = 1e-9
@@ -131,11 +133,47 @@ def hunt_crossley_linearised(params, force_N: float | None = None) -> Environmen
     return Environment("wall", n * k * d0 ** (n - 1.0), lam * k * d0 ** n)
 
 
+def contact_linearised(params, name: str, force_N: float | None = None,
+                       x_range=(-0.1, 0.2)) -> Environment:
+    """A contact plugin (core.plugins) linearised where a static force F0 = ``force_N`` [N]
+    holds it (default: the operator robot's push ``operator.constant_force_N``): the first
+    position x0 in ``x_range`` [m] (a 10 um scan, then bisection) where f(x0, 0) = F0,
+    then stiffness df/dx and damping df/dv there, by central differences of the plugin's
+    force at its parameters in ``params``. A "wall" Environment; F0 = 0 or a force that
+    never reaches F0: ValueError."""
+    pl = contact(name)
+    par = np.asarray(params.plugin_vector(pl), float)
+    f0 = params.operator.constant_force_N if force_N is None else force_N
+    if isinstance(f0, bool) or not isinstance(f0, (int, float)) or not math.isfinite(f0) or f0 <= 0:
+        raise ValueError(f"force_N={f0!r}: must be a finite force > 0 pressing the contact")
+    dt = params.T_s / params.substeps
+
+    def force(x, v):
+        return float(pl.force(float(x), float(v), dt, par, np.zeros(CONTACT_STATE)))
+
+    xs = np.arange(x_range[0], x_range[1], 1e-5)
+    fs = np.array([force(x, 0.0) for x in xs])
+    above = np.nonzero(fs >= f0)[0]
+    if len(above) == 0 or above[0] == 0:
+        raise ValueError(f"contact plugin {name!r}: its static force never crosses {f0:g} N within "
+                         f"x in {tuple(x_range)} m, so it has no operating point to linearise at")
+    lo, hi = xs[above[0] - 1], xs[above[0]]
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if force(mid, 0.0) < f0 else (lo, mid)
+    x0 = hi
+    hx, hv = 1e-7, 1e-5
+    k = (force(x0 + hx, 0.0) - force(x0 - hx, 0.0)) / (2 * hx)
+    d = (force(x0, hv) - force(x0, -hv)) / (2 * hv)
+    return Environment("wall", max(k, 0.0), max(d, 0.0))
+
+
 def environment_of(params, environment) -> Environment:
     """An :class:`Environment` from a name ("free"; "spring" and "wall" with the stiffness
-    and damping of ``params.environment``; "hunt_crossley" linearised under the operator
-    robot's push, :func:`hunt_crossley_linearised`), a (kind, k[, d]) tuple or an
-    Environment."""
+    and damping of ``params.environment``; "nail" its face-head contact spring-damper;
+    "hunt_crossley" linearised under the operator robot's push,
+    :func:`hunt_crossley_linearised`; a registered contact plugin likewise,
+    :func:`contact_linearised`), a (kind, k[, d]) tuple or an Environment."""
     if isinstance(environment, Environment):
         return environment
     e = params.environment
@@ -146,9 +184,14 @@ def environment_of(params, environment) -> Environment:
             return Environment("spring", e.spring_stiffness_Npm)
         if environment == "wall":
             return Environment("wall", e.wall_stiffness_Npm, e.wall_damping_Nspm)
+        if environment == "nail":
+            return Environment("wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)
         if environment == "hunt_crossley":
             return hunt_crossley_linearised(params)
-        raise ValueError(f"environment={environment!r}: must be one of {ENVIRONMENT_NAMES}, a "
+        if environment in contacts():
+            return contact_linearised(params, environment)
+        raise ValueError(f"environment={environment!r}: must be one of {ENVIRONMENT_NAMES}, a contact "
+                         f"plugin's name, a "
                          f"(kind, stiffness_Npm, damping_Nspm) tuple or an Environment "
                          f"(from core.transparency import Environment)")
     if isinstance(environment, (tuple, list)) and 1 <= len(environment) <= 3:
