@@ -15,13 +15,13 @@ import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
 
+from . import plugin_table  # noqa: I001 (the table of plugins; it imports only core.physics)
 from .physics.architectures import ACCEL_DAMPING_NSPM, ARCHITECTURES, TDPA_ARCHITECTURES, WAVE_ARCHITECTURES
 from .physics.channel import CAPACITY_STEPS
 from .physics.controller import FORCE_CONTROL_MODES, scaled_sigmas
 from .physics.environments import HC_MAX_PENETRATION_M
 from .physics.filters import YANK_SOURCES, check_alpha_beta_gamma
 from .physics.passivity import PASSIVITY_MODES
-from . import plugin_table  # noqa: I001 (the table of plugins; it imports only core.physics)
 
 
 def _num(obj, name: str) -> float:

@@ -45,15 +45,15 @@ from . import params as core_params
 from . import plugin_table
 from .plugin_table import (
     CONTACT_SIGNATURE,
-    F,
     F_DIS,
     LAW_SIGNATURE,
     SIDES,
-    V,
     YANK,
     ContactPlugin,
     ControllerPlugin,
+    F,
     Param,
+    V,
     X,
     architectures,
     contacts,
@@ -199,8 +199,8 @@ def load(source: str | Path) -> list[str]:
         _CURRENT_ORIGIN.pop()
     new = [n for n in (*plugin_table.controllers(), *plugin_table.contacts()) if n not in before]
     if not new:
-        raise ValueError(f"plugin={str(source)!r}: registers no plugin (call core.plugins.register_controller "
-                         f"or register_contact in it)")
+        raise ValueError(f"plugin={str(source)!r}: registers no plugin (call "
+                         f"core.plugins.register_controller or register_contact in it)")
     _LOADED[key] = new
     return list(new)
 

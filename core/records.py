@@ -34,10 +34,10 @@ from operator import attrgetter
 
 import numpy as np
 
-from .physics.channel import N_COLS, N_SLOTS, steps
-from .physics.controller import scaled_sigmas
 from . import plugin_table
 from .physics.architectures import ARCHITECTURES
+from .physics.channel import N_COLS, N_SLOTS, steps
+from .physics.controller import scaled_sigmas
 from .physics.environments import ENVIRONMENTS, PLUGIN_ENVIRONMENT
 from .physics.native import CONTACT_PARAMS, CONTACT_STATE, LAW_PARAMS, LAW_STATE
 from .physics.operators import OPERATORS

@@ -4,8 +4,8 @@ takes, and every way a bad plugin is refused without touching a running simulati
 from __future__ import annotations
 
 import json
-import re
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -16,7 +16,7 @@ from core.analysis import delay_analysis
 from core.analysis.zwidth import critical_delay
 from core.input_log import InputRecorder, replay
 from core.physics.guard import FAULTS, PLUGIN_OUTPUT
-from core.plugins import F, Param, V, X, register_contact, register_controller, unregister
+from core.plugins import Param, V, X, register_contact, register_controller, unregister
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "examples" / "plugins" / "paper_law.py"
@@ -104,9 +104,8 @@ def test_the_paper_law_plugin_is_bit_identical_through_every_analysis():
     assert np.array_equal(t_b.H, t_p.H)
     sc = core.get_scenario("wall")
     d = base.replace(delay_s=0.0)
-    lb = delay_analysis.linear_critical_delay(delay_analysis.broken_loop(d, sc, settle_s=0.5))
-    lp = delay_analysis.linear_critical_delay(delay_analysis.broken_loop(d.replace(architecture="paper_law"), sc,
-                                                                         settle_s=0.5))
+    lb, lp = (delay_analysis.linear_critical_delay(delay_analysis.broken_loop(q, sc, settle_s=0.5))
+              for q in (d, d.replace(architecture="paper_law")))
     assert lb.d_real == lp.d_real and lb.d_int == lp.d_int
     zb = critical_delay(base, "acceleration", "PD", k=1e4, d=20.0)
     zp = critical_delay(base, "paper_law", "PD", k=1e4, d=20.0)

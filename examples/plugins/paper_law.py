@@ -8,7 +8,7 @@ or ``yanksim serve --plugin examples/plugins/paper_law.py``.
 """
 
 from core import ControllerParams
-from core.plugins import F, Param, V, X, YANK, register_controller
+from core.plugins import YANK, F, Param, V, X, register_controller
 
 TABLE_I = ControllerParams()
 
