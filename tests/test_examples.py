@@ -30,5 +30,7 @@ def test_example_runs_and_says_what_it_shows(path, tmp_path):
         "02_sweep_plot.py": lambda: (tmp_path / "settling_vs_stiffness.png").stat().st_size > 5000,
         "03_dask_local_cluster.py": lambda: "identical to the in-process study: True" in p.stdout,
         "04_step_by_step.py": lambda: " P " in p.stdout and "PD" in p.stdout and "fault=none" in p.stdout,
+        "06_custom_controller.py": lambda: p.stdout.count("critical delay linear") == 2,
+        "07_hunt_crossley.py": lambda: "max |f_env| difference 0 N" in p.stdout,
     }
     assert checks.get(path.name, lambda: True)(), p.stdout
