@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 import core
+from core.analysis import zwidth
 from core.analysis.delay_analysis import broken_loop, linear_critical_delay, nonlinear_critical_delay
 from core.plugins import F, Param, V, X, register_controller
 
@@ -60,4 +61,6 @@ if __name__ == "__main__":
         if not quick:
             nl = nonlinear_critical_delay(p, "wall", loop=loop, cap_s=10.0)
             line += f", nonlinear {nl.stable}-{nl.unstable} periods"
+        zw = zwidth.critical_delay(core.SimParams(), architecture=arch)  # 1e5 N/m, a force source
+        line += f"; on 1e5 N/m {zw['delay_s'] * 1e3:.2f} ms"
         print(f"{line} ({time.perf_counter() - t_start:.1f} s)")
