@@ -34,3 +34,14 @@ def test_example_runs_and_says_what_it_shows(path, tmp_path):
         "07_hunt_crossley.py": lambda: "max |f_env| difference 0 N" in p.stdout,
     }
     assert checks.get(path.name, lambda: True)(), p.stdout
+
+
+def test_the_plugin_examples_load_as_plugin_files_without_running_their_demonstration():
+    """What ``yanksim serve --plugin examples/06_custom_controller.py`` does: importing
+    registers the plugins; the comparison under ``__main__`` does not run."""
+    import core
+
+    root = EXAMPLES[0].parent
+    assert core.plugins.load(root / "06_custom_controller.py") == ["fd_law"]
+    assert core.plugins.load(root / "07_hunt_crossley.py") == ["hc_plugin"]
+    assert "fd_law" in core.plugins.architectures() and "hc_plugin" in core.SCENARIOS
