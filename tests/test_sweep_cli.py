@@ -24,7 +24,8 @@ def test_a_grid_sweep_writes_a_labelled_file_and_shows_progress(tmp_path):
                 "wall_stiffness_Npm=1e4:1e6:log:3", "--metric", "settling", "--metric", "peak_force",
                 "--duration", "0.5", "--progress", "on", "--out", str(out))
     assert p.returncode == 0, p.stderr
-    assert re.search(r"9/9 \[[0-9:]+<[0-9:]+, +[0-9.]+run/s\]", p.stderr), p.stderr  # done, time left, rate
+    # done, time left, rate (tqdm writes s/run below one run a second: a cold kernel cache)
+    assert re.search(r"9/9 \[[0-9:]+<[0-9:]+, +[0-9.]+(run/s|s/run)\]", p.stderr), p.stderr
     assert "9 of 9 runs done, 0 faulted" in p.stdout and f"written: {out}" in p.stdout
     ds = load(out)
     assert ds.settling.dims == ("w2", "wall_stiffness_Npm")
