@@ -130,10 +130,35 @@ def _jit(fn):
     return fn if hasattr(fn, "py_func") else njit(cache=False)(fn)
 
 
+_ARR = types.float64[::1]
+
+
+def _typed(owner: str, fn, args, signature: str):
+    """``fn`` compiled for ``args``; ValueError unless it compiles and returns one number."""
+    jf = _jit(fn)
+    try:
+        jf.compile(args)
+    except NumbaError as e:
+        _refuse(owner, e, signature)
+    ret = jf.overloads[args].signature.return_type
+    if not isinstance(ret, (types.Float, types.Integer)) or isinstance(ret, types.Boolean):
+        raise ValueError(f"{owner}: returns {ret}, not one number; the signature is {signature}")
+    return jf
+
+
+def _refuse(owner: str, e: Exception, signature: str):
+    # numba's message opens with the pipeline stage; the cause is the first line after
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    why = next((ln for ln in lines if not ln.startswith(("Failed in", "During:", "File ", "^", ">"))),
+               lines[0] if lines else "")[:300]
+    raise ValueError(f"{owner}: does not compile as {signature} with float64 arrays and numbers "
+                     f"(numba: {why})") from None
+
+
 def _compile_law(owner: str, law, n_par: int):
     """A cfunc ``void(double *in, double *out)`` around ``law``: in is
     core.physics.kernel.plugin_laws' tuple, out the command and the state."""
-    jl = _jit(law)
+    jl = _typed(owner, law, (_ARR, _ARR, types.float64, _ARR, _ARR), LAW_SIGNATURE)
     s0, p0 = _N_OWN + _N_HELD + 1, _N_OWN + _N_HELD + 1 + LAW_STATE
 
     def wrapper(ins, out):
@@ -150,7 +175,7 @@ def _compile_law(owner: str, law, n_par: int):
 
 def _compile_contact(owner: str, force, n_par: int):
     """A cfunc around a contact model: in is core.physics.kernel.plugin_contact's tuple."""
-    jf = _jit(force)
+    jf = _typed(owner, force, (types.float64, types.float64, types.float64, _ARR, _ARR), CONTACT_SIGNATURE)
     p0 = 3 + CONTACT_STATE
 
     def wrapper(ins, out):
@@ -170,10 +195,7 @@ def _cfunc(owner: str, wrapper, signature: str):
     try:
         return cfunc(sig)(wrapper)
     except NumbaError as e:
-        first = str(e).strip().splitlines()
-        why = next((ln for ln in first if ln.strip()), "")
-        raise ValueError(f"{owner}: does not compile as {signature} with float64 arrays and numbers "
-                         f"and a float returned (numba: {why})") from None
+        _refuse(owner, e, signature)
 
 
 @dataclass(frozen=True)

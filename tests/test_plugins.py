@@ -215,6 +215,12 @@ def test_bad_plugins_are_refused_while_a_simulation_runs_on(scratch):
     def tuple_law(own, held, T, par, state):
         return (1.0, 2.0)
 
+    def helper(x):
+        return 2.0 * x
+
+    def calls_python(own, held, T, par, state):
+        return helper(own[X])
+
     def runaway(own, held, T, par, state):
         return 20.0 * own[V] + 3000.0 * own[X]  # a force law of negative damping and stiffness
 
@@ -225,7 +231,9 @@ def test_bad_plugins_are_refused_while_a_simulation_runs_on(scratch):
         (lambda: register_controller("bad1", nan_law), r"controller plugin 'bad1': refused.*"
                                                          + re.escape(FAULTS[PLUGIN_OUTPUT])),
         (lambda: register_controller("bad2", three), r"'bad2'.*takes 3 arguments; the signature is law\("),
-        (lambda: register_controller("bad3", tuple_law), r"'bad3'.*does not compile as law\("),
+        (lambda: register_controller("bad3", tuple_law), r"'bad3'.*returns UniTuple.*not one number"),
+        (lambda: register_controller("bad8", calls_python), r"'bad8'.*does not compile as law\(.*"
+                                                              r"Untyped global name 'helper'"),
         (lambda: register_controller("bad4", runaway, sides=("force", "force")),
          r"controller plugin 'bad4': refused as diverging"),
         (lambda: register_controller("bad5", _pd_master, params=[Param("kp", -1.0, gt=0.0)]),
@@ -239,7 +247,7 @@ def test_bad_plugins_are_refused_while_a_simulation_runs_on(scratch):
         r = sim.step(200)  # the running simulation goes on, untouched
         assert not sim.fault and np.all(np.isfinite(r.array()))
     assert sim.params == before
-    for n in ("bad1", "bad2", "bad3", "bad4", "bad5", "bad6", "bad7"):
+    for n in ("bad1", "bad2", "bad3", "bad4", "bad5", "bad6", "bad7", "bad8"):
         assert n not in core.plugin_table.architectures() and n not in core.plugin_table.environments()
         assert n not in core.SCENARIOS
 

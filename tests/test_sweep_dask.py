@@ -67,3 +67,16 @@ def test_yanksim_sweep_on_the_cluster_writes_the_same_file(cluster, tmp_path):
         outs.append(load(tmp_path / name))
     xr.testing.assert_equal(outs[0], outs[1])
     assert outs[1].attrs["engine"] == f"dask {cluster.scheduler_address}"
+
+
+def test_a_plugin_loaded_from_a_file_runs_on_the_workers(cluster):
+    """The workers load the caller's plugin files (core.plugins.origins) before a block."""
+    from pathlib import Path
+
+    core.plugins.load(Path(__file__).parent / "plugins" / "pd_law.py")
+    grid = {"pd_law.kf": [0.1, 0.25]}
+    base = core.SimParams().replace(architecture="pd_law")
+    here = core.sweep("soft_contact", grid, duration=0.3, params=base, channels=("f_env",))
+    there = core.sweep("soft_contact", grid, duration=0.3, params=base, channels=("f_env",),
+                       client=cluster.scheduler_address)
+    assert np.array_equal(there.data, here.data) and not np.array_equal(here.data[0], here.data[1])

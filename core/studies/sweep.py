@@ -42,6 +42,7 @@ from .. import metrics as _m
 from ..params import SimParams, resolve_name
 from ..physics.guard import FAULTS
 from ..physics.kernel import advance_scripted
+from ..plugins import load_all, origins
 from ..records import CHANNELS, N_CHANNELS, SAMPLE, new_params, new_state
 from ..scenarios import Scenario, get_scenario
 from ..simulation import Result, Simulation
@@ -193,6 +194,7 @@ class Job:
     decimate: int
     batch: int                  # lanes per kernel call
     kernel: str                 # "batch" or "single"
+    plugins: tuple[str, ...] = ()  # core.plugins.origins(): what a worker loads first
 
 
 @dataclass
@@ -237,6 +239,7 @@ def run_block(job: Job, runs: list[dict]) -> Block:
     worker. Lanes of ``job.batch`` runs share one kernel call; each lane is packed by
     :class:`core.Simulation` (the parameters and start of core.simulate) and advanced
     independently, so a run's numbers do not depend on its neighbours."""
+    load_all(job.plugins)  # a worker process has the plugins of the caller (once per process)
     n, k = job.n, len(runs)
     n_out = (n + job.decimate - 1) // job.decimate
     out_m = np.full((k, len(job.metrics)), np.nan)
@@ -461,7 +464,8 @@ def _prepare(scenario, design, force_control, duration, params, metrics, channel
         except ValueError as e:
             raise ValueError(f"run {i} {kw}: {e}") from None
     n = int(round(duration / base.T_s))
-    job = Job(sc, base, n, ms, tuple(CHANNELS.index(c) for c in channels), decimate, batch, kernel)
+    job = Job(sc, base, n, ms, tuple(CHANNELS.index(c) for c in channels), decimate, batch, kernel,
+              tuple(origins()))
     return job, d, runs
 
 
