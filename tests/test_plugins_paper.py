@@ -1,4 +1,5 @@
-"""The paper's law written as a plugin (tools/bench_plugin.py, what its benchmark times)
+"""The paper's law written as a plugin (examples/plugins/paper_law.py, what the benchmark
+tools/bench_plugin.py times)
 gives the built-in "acceleration" architecture's outputs bit for bit, P (its w2 = 0
 against force_control="P") and PD, on the wall and the nail, without and with 10 ms of
 delay: so the benchmark compares the same arithmetic and the plugin path adds no error."""

@@ -3,16 +3,16 @@
     PYTHONPATH=. .venv/bin/python tools/bench_plugin.py [--rounds 5] [--seconds 4]
         [--doc docs/performance/plugins.md]
 
-The paper's law (eqs. 32-33) written as a plugin (:func:`register`: the sigmas from
-k_es/k_em as core.physics.controller.scaled_sigmas gives them with kappa = 1, then
-desired_accelerations' arithmetic, term for term, so its outputs are the built-in's bit
-for bit) is run against the built-in "acceleration" architecture on the wall, nail and
+The paper's law (eqs. 32-33) written as a plugin (examples/plugins/paper_law.py: the
+sigmas from k_es/k_em as core.physics.controller.scaled_sigmas gives them with kappa = 1,
+then desired_accelerations' arithmetic, term for term, so its outputs are the built-in's
+bit for bit) is run against the built-in "acceleration" architecture on the wall, nail and
 free scenarios (PD, default parameters), each measurement its own run of core.simulate,
 the two alternating within a round and the order swapped every round; the best of the
 rounds of each is printed as steps/s with their ratio, and whether every output column of
 the two runs is identical. Then what registering costs with the kernel already compiled:
-``plugin.compile_s`` (the two cfuncs) and the wall time of register_controller, probe
-runs included. ``--doc``: write the figures into the file's ``plugin-bench`` block
+``plugin.compile_s`` (the two cfuncs) and the wall time of loading the file (import,
+compile, probe runs). ``--doc``: write the figures into the file's ``plugin-bench`` block
 (app.reports.blocks). Timing on a shared machine is noisy: the load average is printed.
 """
 
@@ -25,54 +25,26 @@ import time
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 import core  # noqa: E402
-from core.plugins import YANK, F, Param, V, X, register_controller  # noqa: E402
 
 NAME = "paper_law"
 CASES = ("wall", "nail", "free")
 DOC, BLOCK = "docs/performance/plugins.md", "plugin-bench"
 
 
-@njit  # called from the laws, so compiled too
-def _sigmas(k_es, k_em):
-    ke = 1.0 * (k_es / k_em)  # kappa = 1, as the built-in computes it
-    return ke / (ke + 1.0), 1.0 / (ke + 1.0), 1.0 / (1.0 * k_es + k_em)
+PAPER_LAW = ROOT / "examples" / "plugins" / "paper_law.py"
 
 
-def paper_master(own, held, T, par, state):
-    """Eq. 32: a_m; par = (y1, w1, y2, w2, k_es, k_em)."""
-    s1, _s2, s3 = _sigmas(par[4], par[5])
-    pos = par[1] * (own[V] - held[V]) + par[0] * (own[X] - held[X])
-    frc = s3 * (par[3] * (own[YANK] + held[YANK]) + par[2] * (own[F] + held[F]))
-    return -s1 * pos - frc
-
-
-def paper_slave(own, held, T, par, state):
-    """Eq. 33: a_s (the errors in the built-in's order: master's minus slave's)."""
-    _s1, s2, s3 = _sigmas(par[4], par[5])
-    pos = par[1] * (held[V] - own[V]) + par[0] * (held[X] - own[X])
-    frc = s3 * (par[3] * (held[YANK] + own[YANK]) + par[2] * (held[F] + own[F]))
-    return s2 * pos - frc
-
-
-def register(name: str = NAME, check: bool = True):
-    """The paper's law registered as the architecture ``name`` (once per process), with
-    Table I's gains as its defaults; P force control is ``{name}.w2 = 0``."""
-    got = core.plugin_table.plugin(name)
-    if got is not None:
-        return got
-    c = core.ControllerParams()
-    return register_controller(name, paper_master, paper_slave, check=check, doc="eqs. 32-33 as a plugin",
-                               params=[Param("y1", c.y1, "1/s^2", gt=0), Param("w1", c.w1, "1/s", gt=0),
-                                       Param("y2", c.y2, "1/s^2", gt=0), Param("w2", c.w2, "1/s", ge=0),
-                                       Param("k_es", c.k_es_n_Npm, "N/m", gt=0),
-                                       Param("k_em", c.k_em_n_Npm, "N/m", gt=0)])
+def register():
+    """The paper's law as the plugin ``paper_law`` (examples/plugins/paper_law.py, loaded
+    once per process), Table I's gains its defaults; P force control is ``paper_law.w2 = 0``."""
+    core.plugins.load(PAPER_LAW)
+    return core.plugin_table.controller(NAME)
 
 
 def identical(a, b) -> bool:
@@ -124,7 +96,7 @@ def doc_block(m: dict) -> str:
     (a, b) = m["load"]
     L += ["", f"{m['rounds']} rounds of {m['seconds']:g} s runs ({m['steps']} steps) each, timed around "
           f"core.simulate (a run's set-up included). Registering it, the kernel already compiled: "
-          f"compile_s {m['compile_s']:.3f} s (its two laws), register_controller {m['register_s']:.3f} s "
+          f"compile_s {m['compile_s']:.3f} s (its two laws), loading its file (import, compile, probes) {m['register_s']:.3f} s "
           f"(with its two probe runs). Load average (1 min) {a[0]:.2f} -> {b[0]:.2f}."]
     return "\n".join(L)
 
