@@ -127,7 +127,8 @@ def _arity(owner: str, fn, signature: str) -> None:
 
 
 def _jit(fn):
-    return fn if hasattr(fn, "py_func") else njit(cache=False)(fn)
+    # inlined into its wrapper, so the kernel pays one call a law, not two
+    return fn if hasattr(fn, "py_func") else njit(cache=False, inline="always")(fn)
 
 
 _ARR = types.float64[::1]
