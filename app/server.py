@@ -106,9 +106,12 @@ def host_warning(host: str) -> str | None:
 
 def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, scenario: str = "nail",
           force_control: str = "PD", open_browser: bool = False, allow_hosts: tuple[str, ...] = (),
-          max_connections: int = MAX_HTTP_CONNECTIONS, head_timeout_s: float = HEAD_TIMEOUT_S) -> int:
-    """Run the live simulator until Ctrl-C or SIGTERM; returns the exit code."""
+          max_connections: int = MAX_HTTP_CONNECTIONS, head_timeout_s: float = HEAD_TIMEOUT_S,
+          architecture: str | None = None) -> int:
+    """Run the live simulator until Ctrl-C or SIGTERM; returns the exit code. ``architecture``:
+    the one the run starts with (a built-in or a controller plugin already loaded)."""
     core.get_scenario(scenario)
+    params = core.SimParams().replace(architecture=architecture) if architecture else None
     raise_descriptor_limit()  # idle sockets are capped, but a low soft limit helps no one
     return_freed_memory_to_the_os()
     # The runner's wake-up needs the GIL; hand it over every 1 ms instead of 5 ms so a
@@ -127,7 +130,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viser_port: int = 8080, sce
         print(f"yanksim: simulator ready in {warm_up():.1f} s; starting the 3D viewer and the web "
               "server ...", flush=True)
         starting.phase = "starting the 3D viewer and the web server"
-        runner, viewer, app = build(scenario, force_control, host, viser_port, port=port,
+        runner, viewer, app = build(scenario, force_control, host, viser_port, params=params, port=port,
                                     allow_hosts=tuple(allow_hosts))
     finally:
         starting.close()

@@ -10,7 +10,7 @@ import argparse
 import math
 import sys
 
-from .options import check_out_path, parse_sets
+from .options import add_plugin_option, check_out_path, load_plugins, parse_sets
 
 MAX_LOG_BYTES = 64 << 20  # an input log file read by `yanksim replay` (a live one is 1-3 MB)
 
@@ -56,7 +56,10 @@ def cmd_run(a) -> int:
         if not a.out.endswith((".csv", ".npz")):
             raise ValueError(f"--out {a.out!r}: must end in .csv or .npz")
         check_out_path("--out", a.out)
-    r = core.simulate(a.scenario, a.force_control, a.duration, **parse_sets(a.set))
+    changes = parse_sets(a.set)
+    if a.architecture:
+        changes["architecture"] = a.architecture
+    r = core.simulate(a.scenario, a.force_control, a.duration, **changes)
     return _write_and_summarise(r, a.out)
 
 
@@ -138,7 +141,7 @@ def cmd_serve(a) -> int:
     return server.serve(host=a.host, port=a.port, viser_port=a.viser_port, scenario=a.scenario,
                         force_control=a.force_control, open_browser=a.open,
                         allow_hosts=tuple(a.allow_host or ()), max_connections=a.max_connections,
-                        head_timeout_s=a.head_timeout)
+                        head_timeout_s=a.head_timeout, architecture=a.architecture)
 
 
 def force_control(text: str) -> str:
@@ -162,6 +165,15 @@ class _Help(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescriptionHelpF
         return super()._get_help_string(action)
 
 
+def _architecture_option(p, what: str) -> None:
+    """``--architecture NAME``: a built-in one or a controller plugin loaded by --plugin."""
+    from core import plugin_table
+
+    p.add_argument("--architecture", default=None, choices=list(plugin_table.architectures()),
+                   help=f"the bilateral architecture {what} (default: the parameters' own, acceleration; "
+                        f"a controller plugin's name once --plugin loaded it)")
+
+
 def _serve_args(p) -> None:
     import core
     from core.params import FORCE_CONTROL_MODES
@@ -175,6 +187,8 @@ def _serve_args(p) -> None:
     p.add_argument("--scenario", default="nail", choices=list(core.SCENARIOS), help="what the slave meets")
     p.add_argument("--force-control", default="PD", type=force_control, metavar="|".join(FORCE_CONTROL_MODES),
                    help="force control: P or PD (any case)")
+    _architecture_option(p, "the live run starts with")
+    add_plugin_option(p)
     p.add_argument("--open", action="store_true", help="open a browser")
     p.add_argument("--allow-host", action="append", metavar="NAME",
                    help="a host name browsers may use for this server besides the loopback names and "
@@ -199,6 +213,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force-control", default="PD", type=force_control,
                    metavar="|".join(core.FORCE_CONTROL_MODES), help="force control: P or PD (any case)")
     r.add_argument("--duration", type=float, default=2.0, help="seconds of simulated time")
+    _architecture_option(r, "of the run")
+    add_plugin_option(r)
     r.add_argument("--set", action="append", metavar="NAME=VALUE",
                    help="parameter override, e.g. --set w2=10 --set slave.mass_kg=0.5 "
                         "--set x_m0=0.01 (the names: yanksim params)")
@@ -229,6 +245,7 @@ def build_parser() -> argparse.ArgumentParser:
     transparency_cli.add_parser(sub)
     pa = sub.add_parser("params", help="list every parameter name with its default and rule")
     pa.add_argument("--grep", metavar="TEXT", help="only the names that contain TEXT")
+    add_plugin_option(pa)
     pa.set_defaults(fn=cmd_params)
     for sp in sub.choices.values():
         # one help style for every subcommand: defaults shown, no markup, P/PD in any case
@@ -242,9 +259,16 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """The `yanksim` entry point; returns the exit status (2 for a refused argument)."""
-    p = build_parser()
+    """The `yanksim` entry point; returns the exit status (2 for a refused argument or
+    plugin). ``--plugin`` files are loaded first: the parser's choices (architectures,
+    scenarios) include what they register."""
     argv = sys.argv[1:] if argv is None else argv
+    try:
+        load_plugins(argv)
+    except ValueError as e:  # core.plugins names the file and what went wrong
+        print(f"yanksim: error: {e}", file=sys.stderr)
+        return 2
+    p = build_parser()
     if not argv or argv[0].startswith("-") and argv[0] not in ("-h", "--help"):
         argv = ["serve", *argv]  # `yanksim` alone is `yanksim serve`
     a, extra = p.parse_known_args(argv)

@@ -164,6 +164,9 @@ def add_parser(sub) -> None:
     p = sub.add_parser("sweep", help="a parameter study (grid, random or LHS) here or on a Dask cluster",
                        description=__doc__, formatter_class=_raw())
     p.add_argument("--scenario", default="wall", choices=list(core.SCENARIOS))
+    from .options import add_plugin_option
+
+    add_plugin_option(p)  # runs on this machine's threads see it (a Dask cluster's workers do not)
     p.add_argument("--force-control", default="PD", choices=["P", "PD"],
                    help="mode of every run unless an axis sets force_control")
     p.add_argument("--duration", type=float, default=2.0, help="seconds of simulated time per run")

@@ -23,10 +23,14 @@ MAX_POINTS = 10_000  # frequencies of one chart (each a 2x2 solve of the lineari
 def add_parser(sub) -> None:
     """Add the ``transparency`` subcommand to yanksim's subparsers."""
     import core
+    from core import plugin_table
+
+    from .options import add_plugin_option
 
     p = sub.add_parser("transparency", help="Z_t, the hybrid matrix and Llewellyn's criterion, headless",
                        description=__doc__)
-    p.add_argument("--architecture", default=None, choices=list(core.ARCHITECTURES))
+    p.add_argument("--architecture", default=None, choices=list(plugin_table.architectures()))
+    add_plugin_option(p)
     p.add_argument("--force-control", default=None, choices=list(core.FORCE_CONTROL_MODES))
     p.add_argument("--environment", default="wall", choices=["free", "spring", "wall"],
                    help="closes the slave's port: the stiffness (and damping) of params.environment")
