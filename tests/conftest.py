@@ -2,7 +2,8 @@
 suite's tiers; numba's cache kept valid.
 
 Tiers (markers registered in pyproject.toml, applied here by what a test uses):
-``browser`` (headless Chromium), ``server`` (a real ``yanksim serve`` process), ``slow``
+``browser`` (headless Chromium), ``server`` (a real ``yanksim serve`` process: the
+``server`` fixture, or ``plugin_server``, one started with ``--plugin``), ``slow``
 (the whole reproduction, or a test marked so for its long runs). While working run the
 fast tier, ``pytest -m "not browser and not slow"``; ``tools/test.sh`` runs everything.
 
@@ -22,18 +23,18 @@ numba_cache.use()  # before anything imports numba: a cache keyed by core/'s sou
 from tools.launch import CHROMIUM, CHROMIUM_ARGS, ROOT, Served, free_port, start_server  # noqa: E402
 
 ARTIFACTS = ROOT / "tests" / "artifacts"
-__all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PROJECT_JS", "Served", "free_port", "open_page",
-           "start_server", "viser_frame", "wait_for"]
+__all__ = ["ARTIFACTS", "CHROMIUM", "CHROMIUM_ARGS", "PLUGIN", "PROJECT_JS", "Served", "free_port",
+           "open_page", "start_server", "viser_frame", "wait_for"]
 
 
 def pytest_collection_modifyitems(config, items):
     """Mark each test by what it uses: the ``browser`` fixture -> browser, the ``server``
-    fixture -> server, the ``reproduction`` fixture -> slow."""
+    or ``plugin_server`` fixture -> server, the ``reproduction`` fixture -> slow."""
     for item in items:
         names = getattr(item, "fixturenames", ())
         if "browser" in names:
             item.add_marker(pytest.mark.browser)
-        if "server" in names or "browser" in names:
+        if "server" in names or "plugin_server" in names or "browser" in names:
             item.add_marker(pytest.mark.server)
         if "reproduction" in names:
             item.add_marker(pytest.mark.slow)
@@ -61,6 +62,19 @@ def server():
         s.stop()
 
 
+PLUGIN = "tests/plugins/pd_law.py"  # the test plugin: controller pd_law, contact soft_contact
+
+
+@pytest.fixture(scope="session")
+def plugin_server():
+    """A `yanksim serve --plugin tests/plugins/pd_law.py` process (the free scenario); its
+    tests put back what they change."""
+    s = start_server("--scenario", "free", "--plugin", PLUGIN)
+    yield s
+    if s.proc.poll() is None:
+        s.stop()
+
+
 @pytest.fixture(autouse=True)
 def _restore_server(request):
     """Tests that use the shared server leave it as they found it: Table I, the free
@@ -76,7 +90,8 @@ def _restore_server(request):
     c = s.client
     default = core.SimParams().flat()
     now = c.get("/api/params").json()["params"]
-    changed = {k: v for k, v in default.items() if now.get(k) != v}
+    # (a plugin this process loaded has parameters the shared server does not know)
+    changed = {k: v for k, v in default.items() if k in now and now[k] != v}
     if changed:
         assert c.patch("/api/params", json=changed).status_code == 200, changed
     c.put("/api/compare", json={"on": False, "force_control": "other", "architecture": "same",

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import core
+from core import plugin_table
 from core.input_log import InputRecorder
 from core.params import FORCE_CONTROL_MODES
 
@@ -79,7 +80,8 @@ class TwinSpec:
 
     force_control: ``"other"`` (the default: P against PD), ``"same"``, or a mode of
     ``core.FORCE_CONTROL_MODES``; architecture: ``"same"`` or one of
-    ``core.ARCHITECTURES``; passivity: ``"same"`` or one of ``core.PASSIVITY_MODES``.
+    ``core.plugin_table.architectures()`` (the built-ins and the controller plugins);
+    passivity: ``"same"`` or one of ``core.PASSIVITY_MODES``.
     Everything else is the main run's, and follows it when it changes.
     """
 
@@ -89,7 +91,7 @@ class TwinSpec:
 
     def __post_init__(self):
         for name, allowed in (("force_control", ("other", SAME, *FORCE_CONTROL_MODES)),
-                              ("architecture", (SAME, *core.ARCHITECTURES)),
+                              ("architecture", (SAME, *plugin_table.architectures())),
                               ("passivity", (SAME, *core.PASSIVITY_MODES))):
             v = getattr(self, name)
             if v not in allowed:

@@ -22,18 +22,20 @@ from .schemas import (
     Ok,
     OperatorIn,
     ParamsOut,
-    ParamsPatch,
     RunIn,
-    ScenarioIn,
     State,
     finite,
+    params_patch,
+    scenario_in,
     unprocessable,
 )
 
 
 def router(runner: Runner, viser_port: int | None = None) -> APIRouter:
-    """The /api routes of ``runner`` but its downloads (:mod:`app.web.recordings`)."""
+    """The /api routes of ``runner`` but its downloads (:mod:`app.web.recordings`). The
+    parameter and scenario bodies are those of the plugins registered now (core.plugins)."""
     router = APIRouter()
+    ParamsPatch, ScenarioIn = params_patch(), scenario_in()  # noqa: N806 (models)
 
     @router.get("/api/health", response_model=Health)
     def health():
@@ -63,8 +65,7 @@ def router(runner: Runner, viser_port: int | None = None) -> APIRouter:
         """Every parameter by dotted name (SimParams().flat()) and the derived sigmas."""
         return params_out()
 
-    @router.patch("/api/params", response_model=ParamsOut)
-    def patch_params(body: ParamsPatch):  # type: ignore[valid-type]
+    def patch_params(body):
         """Change parameters by dotted or unique short name (``y1``, ``slave.mass_kg``, ``eta``).
         All or nothing: a value outside its rule (single-field, eqs. 40-42, the sub-step
         resolution, what the live runner keeps in real time) or a set that makes the
@@ -87,17 +88,24 @@ def router(runner: Runner, viser_port: int | None = None) -> APIRouter:
             raise unprocessable(e) from None
         return params_out()
 
+    # the body's model is this app's (its plugins'), given as a class: a string annotation
+    # would be looked up in the module, where only the built-ins' model is
+    patch_params.__annotations__["body"] = ParamsPatch
+    router.patch("/api/params", response_model=ParamsOut)(patch_params)
+
     @router.put("/api/force-control", response_model=Ok)
     def force_control(body: ForceControl):
         """Switch P / PD live; the state does not jump (the switch is marked on the charts)."""
         runner.set_force_control(body.mode)
         return Ok()
 
-    @router.put("/api/scenario", response_model=Ok)
-    def scenario(body: ScenarioIn):
+    def scenario(body):
         """Switch scenario; the run restarts from its start and a fault report clears."""
         runner.set_scenario(body.name)
         return Ok()
+
+    scenario.__annotations__["body"] = ScenarioIn
+    router.put("/api/scenario", response_model=Ok)(scenario)
 
     @router.post("/api/reset", response_model=Ok)
     def reset():

@@ -2,7 +2,12 @@
 request is answered (a 422 whose detail names the field, the value and the rule).
 
 Numbers must be JSON numbers (not strings, booleans or null), finite, each field named
-once; the parameter model is built from core.params, the one rule book.
+once; the parameter model is built from core.params, the one rule book. The models
+whose fields or choices depend on the plugins registered (core.plugins: the parameter
+patch, the scenario, the architectures) are built again for the plugins in the table
+when an app is made (:func:`params_patch`, :func:`scenario_in`): ``yanksim serve
+--plugin`` loads them before that. The API only chooses and sets registered plugins; no
+route takes code.
 """
 
 from __future__ import annotations
@@ -15,6 +20,7 @@ from fastapi import HTTPException
 from pydantic import BaseModel, ConfigDict, Field, create_model
 
 import core
+from core import plugin_table
 from core.params import FORCE_CONTROL_MODES, parameter_names
 
 from ..live.pair import OPERATOR_KINDS
@@ -95,6 +101,11 @@ def _param_model() -> type[BaseModel]:
         # published, not enforced here: SimParams answers with the rule and its equation
         schema = {_JSON_BOUND[k]: v for k, v in rule.items()}
         desc = f"{path} (Table I / default: {default!r})" if name != path else f"default {default!r}"
+        plug = plugin_table.param(path)
+        if plug is not None:  # a plugin's parameter: its doc, unit and rule
+            unit = f" [{plug.unit}]" if plug.unit else ""
+            desc = (f"plugin {path.split('.')[0]!r}: {plug.doc or plug.name}{unit}; {plug.rule()}; "
+                    f"default {default!r}")
         # no None in the type: an explicit null is a 422; absent stays None (not validated)
         fields[name.replace(".", "__")] = (typ, Field(default=None, alias=name, description=desc,
                                                      json_schema_extra=schema or None))
@@ -103,7 +114,23 @@ def _param_model() -> type[BaseModel]:
                                 "keep their value.", **fields)
 
 
-ParamsPatch = _param_model()
+_BUILT: dict[tuple, type[BaseModel]] = {}
+
+
+def _plugins_key() -> tuple:
+    return tuple(parameter_names()), tuple(core.SCENARIOS), plugin_table.architectures()
+
+
+def params_patch() -> type[BaseModel]:
+    """The PATCH /api/params body for the parameters known now (the built-ins and every
+    registered plugin's, by dotted name); one model per set of names."""
+    key = ("patch", *_plugins_key())
+    if key not in _BUILT:
+        _BUILT[key] = _param_model()
+    return _BUILT[key]
+
+
+ParamsPatch = params_patch()  # the built-ins' (what a process without plugins serves)
 
 
 class ForceControl(BaseModel):
@@ -113,12 +140,19 @@ class ForceControl(BaseModel):
     mode: Literal[FORCE_CONTROL_MODES] = Field(description="P or PD")  # type: ignore[valid-type]
 
 
-class ScenarioIn(BaseModel):
-    """A scenario to switch to (the run restarts from its start)."""
+def scenario_in() -> type[BaseModel]:
+    """The PUT /api/scenario body: one of core.SCENARIOS now (a contact plugin adds its own)."""
+    key = ("scenario", *_plugins_key())
+    if key not in _BUILT:
+        _BUILT[key] = create_model(
+            "ScenarioIn", __config__=_STRICT,
+            __doc__="A scenario to switch to (the run restarts from its start).",
+            name=(Literal[tuple(core.SCENARIOS)], Field(  # type: ignore[valid-type]
+                description="; ".join(f"{k}: {s.description}" for k, s in core.SCENARIOS.items()))))
+    return _BUILT[key]
 
-    model_config = _STRICT
-    name: Literal[tuple(core.SCENARIOS)] = Field(  # type: ignore[valid-type]
-        description="; ".join(f"{k}: {s.description}" for k, s in core.SCENARIOS.items()))
+
+ScenarioIn = scenario_in()
 
 
 class RunIn(BaseModel):
@@ -147,7 +181,8 @@ class CompareIn(BaseModel):
     model_config = _STRICT
     on: bool = Field(description="true starts the twin from the current state")
     force_control: str | None = Field(None, description="'other' (default), 'same', 'P' or 'PD'")
-    architecture: str | None = Field(None, description="'same' or one of core.ARCHITECTURES")
+    architecture: str | None = Field(None, description="'same' or one of core.ARCHITECTURES or a "
+                                                       "registered controller plugin's name")
     passivity: str | None = Field(None, description="'same' or one of core.PASSIVITY_MODES")
 
 
