@@ -178,11 +178,29 @@ def _compute(conn, lane, req, t0, params, env, k) -> None:
         conn.send(("curve", (req, tuple(curve))))
 
 
-def _serve(conn, lane: str) -> None:
-    """A worker process: take the newest request, compute its lane, repeat; exit when the
-    panel's end of the pipe closes or sends None."""
+def _serve(conn, lane: str, plugins: tuple = ()) -> None:
+    """A worker process: load the server's ``plugins`` (core.plugins.origins() of the
+    server, so a plugin architecture linearises here too), then take the newest request,
+    compute its lane, repeat; exit when the panel's end of the pipe closes or sends None."""
     with contextlib.suppress(OSError):
         os.nice(NICE)  # the runner's real-time work goes first when the cores are busy
+    if plugins:
+        from core import plugins as registry
+
+        try:
+            registry.load_all(plugins)
+        except Exception as e:  # every request would fail: say why each time
+            failed = repr(e)
+            while True:
+                try:
+                    job = conn.recv()
+                except (EOFError, OSError):
+                    return
+                if job is None:
+                    return
+                if job != _HOLD:
+                    with contextlib.suppress(Exception):
+                        conn.send(("error", f"loading the plugins failed: {failed}"))
     if ABANDON is not None:  # the panel signals only once told (before, it would kill)
         signal.signal(ABANDON, _abandon)
     while True:
@@ -218,7 +236,10 @@ class TransparencyWorker:
     once the lane has said it may be: after its first marker or point)."""
 
     def __init__(self):
+        from core import plugins
+
         ctx = mp.get_context("spawn")  # a fresh interpreter: the server's threads are not forked
+        sources = tuple(plugins.origins())  # the plugins loaded here, loaded there too
         self._lock = threading.Lock()
         self._requests = 0
         self.bode: Bode | None = None
@@ -230,7 +251,8 @@ class TransparencyWorker:
         self._lanes = []
         for lane in ("fast", "curve"):
             conn, child = ctx.Pipe()
-            proc = ctx.Process(target=_serve, args=(child, lane), name=f"yanksim-transparency-{lane}",
+            proc = ctx.Process(target=_serve, args=(child, lane, sources),
+                               name=f"yanksim-transparency-{lane}",
                                daemon=True)
             proc.start()
             child.close()

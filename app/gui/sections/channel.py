@@ -9,6 +9,13 @@ reads the runner's tap from its own cursor (app.live.tap), no command. Every cha
 ``Runner.set_params``, the one command path: a refused value (a wave channel on an
 architecture that cannot carry it, a delay beyond the buffer) raises a notification to
 that user and the control springs back.
+
+The architectures offered are the built-ins and the controller plugins registered in
+the process (core.plugin_table, loaded by ``yanksim serve --plugin``; the page only
+chooses among them). Each controller plugin has a number field per parameter of its
+spec, shown only while it is the architecture in use (label: the name and unit; hint:
+its doc and rule); a value is checked against the plugin's rule as the client sent it
+(app.web.viser_guard) and set by dotted name ("pd_law.kp").
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import numpy as np
 import viser.uplot as uplot
 
 import core
+from core import plugin_table
 from core.analysis.envelope import RollingEnvelope
 
 from ...live.runner import COPY_PIECE
@@ -53,8 +61,12 @@ class ChannelFolder(Section):
         # last in the panel, after the controls that exist before it
         with gui.add_folder("Channel (delay, architecture, passivity)"):
             gui.add_markdown("Delay each way; try the wall at 20 ms, then TDPA on.")
-            self.arch = gui.add_dropdown("Architecture", core.ARCHITECTURES, initial_value=ch.architecture,
-                                         hint="acceleration: the paper's eqs. 31-33")
+            archs = plugin_table.architectures()
+            self.arch = gui.add_dropdown("Architecture", archs, initial_value=ch.architecture,
+                                         hint="acceleration: the paper's eqs. 31-33"
+                                              + ("; the others past four-channel are plugins"
+                                                 if plugin_table.controllers() else ""))
+            self._plugin_fields = self._add_plugin_fields(gui, runner.view.params)
             self.delay = gui.add_slider("Delay each way [ms]", 0.0, 500.0, 1.0, _MS[1](ch.delay_s))
             self.jitter = gui.add_slider("Jitter, extra up to [ms]", 0.0, 50.0, 1.0, _MS[1](ch.jitter_s))
             self.loss = gui.add_slider("Packet loss [%]", 0.0, 50.0, 1.0, _PCT[1](ch.loss))
@@ -62,7 +74,7 @@ class ChannelFolder(Section):
                                               hint="tdpa: observer + damper; wave: position-position only")
             self.impedance = gui.add_slider("Wave impedance b [N s/m]", 1.0, 100.0, 1.0, ch.wave_impedance)
             tw = runner.view.twin
-            self.twin_arch = gui.add_dropdown("Twin architecture", ("same", *core.ARCHITECTURES),
+            self.twin_arch = gui.add_dropdown("Twin architecture", ("same", *archs),
                                               initial_value=tw.architecture,
                                               hint="what the compare twin runs on the same hand")
             self.twin_passivity = gui.add_dropdown("Twin passivity", ("same", *core.PASSIVITY_MODES),
@@ -85,6 +97,23 @@ class ChannelFolder(Section):
                           (self.loss, "loss", _PCT), (self.impedance, "wave_impedance", _SAME))
         self._seen = -1
         self._wire()
+
+    @staticmethod
+    def _add_plugin_fields(gui, params) -> list:
+        """A number field per parameter of each controller plugin, hidden unless its
+        plugin is the architecture: [(plugin name, dotted name, Param, handle)]."""
+        given = dict(params.plugin_values)
+        in_use = params.channel.architecture
+        out = []
+        for name, pl in plugin_table.controllers().items():
+            for q in pl.params:
+                path = f"{name}.{q.name}"
+                label = f"{q.name} [{q.unit}]" if q.unit else q.name
+                hint = f"{name}: {q.doc}; {q.rule()}" if q.doc else f"{name}: {q.rule()}"
+                h = gui.add_number(label, float(given.get(path, q.default)), hint=hint,
+                                   visible=name == in_use)
+                out.append((name, path, q, h))
+        return out
 
     def _wire(self) -> None:
         r = self.runner
@@ -109,6 +138,15 @@ class ChannelFolder(Section):
         guard = guard_of(self.panel.server)
         for h, name, (to_param, _) in self._controls:
             guard.number(h, name, core.params.resolve_name(name), to_param)
+        for _, path, q, h in self._plugin_fields:
+            h.on_update(user(lambda e, h=h, p=path: r.set_params(**{p: float(h.value)})))
+
+            def check(v, q=q, p=path):  # the plugin's own rule, before viser takes the value
+                try:
+                    q.check(v, p)
+                except ValueError as e:
+                    raise ValueError(f"{e}; nothing changed") from None
+            guard.rule(h, check)
         for h, label in ((self.arch, "architecture"), (self.passivity, "passivity"),
                          (self.twin_arch, "twin architecture"), (self.twin_passivity, "twin passivity")):
             guard.choice(h, label)
@@ -124,9 +162,14 @@ class ChannelFolder(Section):
         want = [(self.arch, ch.architecture), (self.passivity, ch.passivity),
                 (self.twin_arch, v.twin.architecture), (self.twin_passivity, v.twin.passivity)]
         want += [(h, to_gui(getattr(ch, name))) for h, name, (_, to_gui) in self._controls]
-        for h, v in want:
-            if h.value != v:
-                h.value = v
+        given = dict(v.params.plugin_values)
+        for name, path, q, h in self._plugin_fields:
+            want.append((h, float(given.get(path, q.default))))
+            if h.visible != (name == ch.architecture):
+                h.visible = name == ch.architecture
+        for h, value in want:
+            if h.value != value:
+                h.value = value
 
     @staticmethod
     def _scales(yr) -> dict:
