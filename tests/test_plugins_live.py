@@ -96,32 +96,32 @@ def folder(plugin):
 def test_the_channel_folder_offers_the_plugin_and_shows_its_fields_only_while_in_use(folder):
     f, r = folder
     assert "pd_law" in f.arch.options and "pd_law" in f.twin_arch.options
-    fields = {path: (q, h) for _, path, q, h in f._plugin_fields}
+    fields = {path: field for _, path, _, field in f._plugin_fields}
     assert set(fields) == {"pd_law.kp", "pd_law.kd", "pd_law.kf"}
-    q, kp = fields["pd_law.kp"]
-    assert kp.label == "kp [1/s^2]" and "position stiffness" in kp.hint and "> 0" in kp.hint
-    assert kp.value == 3000.0 and not kp.visible
+    kp = fields["pd_law.kp"]
+    assert kp.text.label == "kp [1/s^2]" and "position stiffness" in kp.text.hint and "> 0" in kp.text.hint
+    assert kp.text.value == "3000" and not kp.visible and not kp.form.visible
     r.set_params(architecture="pd_law", **{"pd_law.kp": 2500.0})
     f.sync()
-    assert kp.visible and kp.value == 2500.0 and all(h.visible for _, h in fields.values())
+    assert kp.visible and kp.text.value == "2500" and all(h.visible for h in fields.values())
     r.set_params(architecture="four-channel")
     f.sync()
-    assert not any(h.visible for _, h in fields.values())
+    assert not any(h.visible for h in fields.values())
 
 
-def test_a_plugin_field_refuses_what_its_rule_refuses_before_viser_takes_it(folder):
-    from app.web.viser_guard import guard_of
-
+def test_a_plugin_field_applies_by_dotted_name_and_a_refused_value_changes_nothing(folder):
     f, r = folder
-    guard = guard_of(f.panel.server)
-    h = next(h for _, path, _, h in f._plugin_fields if path == "pd_law.kf")
-    _, check = guard._rules[h._impl.uuid]
-    for bad, why in ((100.0, "must be finite, >= 0 and <= 10"), (-1.0, ">= 0"), ("0.5", "real number"),
-                     (True, "real number")):
-        with pytest.raises(ValueError, match="pd_law.kf") as e:
-            check(bad)
-        assert why in str(e.value) and "nothing changed" in str(e.value)
-    check(0.5)  # within the rule: passes to viser, then the runner
+    r.set_params(architecture="pd_law")
+    f.sync()
+    kf = next(field for _, path, _, field in f._plugin_fields if path == "pd_law.kf")
+    told = []
+    client = types.SimpleNamespace(add_notification=lambda title, body, **kw: told.append((title, body)))
+    kf._commit(client, 0.5)
+    assert dict(r.view.params.plugin_values)["pd_law.kf"] == 0.5 and not told
+    before = r.view.params
+    kf._commit(client, 100.0)
+    assert told == [("Refused", "pd_law.kf=100.0: must be finite, >= 0 and <= 10")]
+    assert r.view.params == before and kf.text.value == "0.5"  # the field shows what is in force
 
 
 def test_the_transparency_workers_load_the_plugins_of_the_server(plugin):

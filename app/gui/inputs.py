@@ -92,6 +92,18 @@ class NumberField:
             self.text = gui.add_text(spec.title, format_number(value),
                                      hint=(spec.hint + "; " if spec.hint else "") + "Enter applies")
         form.on_submit(self._on_submit)
+        self.form = form
+
+    @property
+    def visible(self) -> bool:
+        """Whether the field (its form, text box and slider) is shown."""
+        return self.text.visible
+
+    @visible.setter
+    def visible(self, on: bool) -> None:
+        for h in (self.form, self.text, self.slider):
+            if h is not None and h.visible != on:
+                h.visible = on
 
     def _slider_label(self, v: float) -> str:
         return f"{self.spec.label} = {format_sci(v, self.spec.unit)}"

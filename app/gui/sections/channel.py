@@ -14,8 +14,8 @@ The architectures offered are the built-ins and the controller plugins registere
 the process (core.plugin_table, loaded by ``yanksim serve --plugin``; the page only
 chooses among them). Each controller plugin has a number field per parameter of its
 spec, shown only while it is the architecture in use (label: the name and unit; hint:
-its doc and rule); a value is checked against the plugin's rule as the client sent it
-(app.web.viser_guard) and set by dotted name ("pd_law.kp").
+its doc and rule), typed like the panel's other numbers (app.gui.inputs) and set by
+dotted name ("pd_law.kp"); one outside the plugin's rule is refused like any other.
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ from ...web.viser_guard import guard_of
 from ..callbacks import user_action
 from ..charts import AXIS_PX, PADDING, y_range
 from ..frame import Frame, Section
+from ..inputs import FieldSpec, NumberField
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
@@ -98,32 +99,35 @@ class ChannelFolder(Section):
         self._seen = -1
         self._wire()
 
-    @staticmethod
-    def _add_plugin_fields(gui, params) -> list:
-        """A number field per parameter of each controller plugin, hidden unless its
-        plugin is the architecture: [(plugin name, dotted name, Param, handle)]."""
+    def _add_plugin_fields(self, gui, params) -> list:
+        """A number field (app.gui.inputs: typed, Enter applies) per parameter of each
+        controller plugin, hidden unless its plugin is the architecture: [(plugin name,
+        dotted name, Param, NumberField)]. A value is applied by dotted name through the
+        one command path; one outside the plugin's rule is refused by core, naming it."""
         given = dict(params.plugin_values)
         in_use = params.channel.architecture
         out = []
         for name, pl in plugin_table.controllers().items():
             for q in pl.params:
                 path = f"{name}.{q.name}"
-                label = f"{q.name} [{q.unit}]" if q.unit else q.name
-                hint = f"{name}: {q.doc}; {q.rule()}" if q.doc else f"{name}: {q.rule()}"
-                h = gui.add_number(label, float(given.get(path, q.default)), hint=hint,
-                                   visible=name == in_use)
-                out.append((name, path, q, h))
+                spec = FieldSpec(path, q.name, q.unit, lambda p, path=path, q=q: dict(p.plugin_values).get(
+                    path, q.default), hint=f"{name}: {q.doc + '; ' if q.doc else ''}{q.rule()}")
+                field = NumberField(gui, spec, float(given.get(path, q.default)),
+                                    lambda v, path=path: self.runner.set_params(**{path: v}), self._refuse)
+                field.visible = name == in_use
+                out.append((name, path, q, field))
         return out
+
+    def _refuse(self, client, err: Exception) -> None:
+        if client is not None:
+            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
+        self.sync(force=True)
 
     def _wire(self) -> None:
         r = self.runner
 
-        def refuse(client, err):
-            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
-            self.sync(force=True)
-
         def user(fn):
-            return user_action(fn, refuse, r.errors)
+            return user_action(fn, self._refuse, r.errors)
 
         self.arch.on_update(user(lambda e: r.set_params(architecture=self.arch.value)))
         self.passivity.on_update(user(lambda e: r.set_params(passivity=self.passivity.value)))
@@ -138,15 +142,6 @@ class ChannelFolder(Section):
         guard = guard_of(self.panel.server)
         for h, name, (to_param, _) in self._controls:
             guard.number(h, name, core.params.resolve_name(name), to_param)
-        for _, path, q, h in self._plugin_fields:
-            h.on_update(user(lambda e, h=h, p=path: r.set_params(**{p: float(h.value)})))
-
-            def check(v, q=q, p=path):  # the plugin's own rule, before viser takes the value
-                try:
-                    q.check(v, p)
-                except ValueError as e:
-                    raise ValueError(f"{e}; nothing changed") from None
-            guard.rule(h, check)
         for h, label in ((self.arch, "architecture"), (self.passivity, "passivity"),
                          (self.twin_arch, "twin architecture"), (self.twin_passivity, "twin passivity")):
             guard.choice(h, label)
@@ -162,11 +157,9 @@ class ChannelFolder(Section):
         want = [(self.arch, ch.architecture), (self.passivity, ch.passivity),
                 (self.twin_arch, v.twin.architecture), (self.twin_passivity, v.twin.passivity)]
         want += [(h, to_gui(getattr(ch, name))) for h, name, (_, to_gui) in self._controls]
-        given = dict(v.params.plugin_values)
-        for name, path, q, h in self._plugin_fields:
-            want.append((h, float(given.get(path, q.default))))
-            if h.visible != (name == ch.architecture):
-                h.visible = name == ch.architecture
+        for name, _, _, field in self._plugin_fields:
+            field.show(field.spec.get(v.params), force=force)
+            field.visible = name == ch.architecture
         for h, value in want:
             if h.value != value:
                 h.value = value
