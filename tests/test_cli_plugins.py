@@ -67,3 +67,18 @@ def test_help_lists_the_plugin_option():
     for cmd in ("run", "serve", "sweep", "transparency"):
         p = yanksim(cmd, "--help")
         assert p.returncode == 0 and "--plugin PATH" in p.stdout, cmd
+
+
+def test_serve_starts_on_a_plugin_architecture_only_once_its_plugin_is_loaded():
+    # app.server.serve replaced: what `yanksim serve` would start the live run with
+    script = ("import sys, app.server as s\n"
+              "s.serve = lambda **k: print('architecture:', k['architecture']) or 0\n"
+              "from app.cli.main import main\n"
+              "sys.exit(main(sys.argv[1:]))\n")
+    def cli(*args):
+        return subprocess.run([sys.executable, "-c", script, *args], capture_output=True, text=True)
+
+    p = cli("serve", "--plugin", PLUGIN, "--architecture", "pd_law")
+    assert p.returncode == 0 and "architecture: pd_law" in p.stdout, p.stderr
+    p = cli("--architecture", "pd_law")  # `yanksim` alone is serve
+    assert p.returncode == 2 and "invalid choice: 'pd_law'" in p.stderr
