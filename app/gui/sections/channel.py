@@ -9,6 +9,13 @@ reads the runner's tap from its own cursor (app.live.tap), no command. Every cha
 ``Runner.set_params``, the one command path: a refused value (a wave channel on an
 architecture that cannot carry it, a delay beyond the buffer) raises a notification to
 that user and the control springs back.
+
+The architectures offered are the built-ins and the controller plugins registered in
+the process (core.plugin_table, loaded by ``yanksim serve --plugin``; the page only
+chooses among them). Each controller plugin has a number field per parameter of its
+spec, shown only while it is the architecture in use (label: the name and unit; hint:
+its doc and rule), typed like the panel's other numbers (app.gui.inputs) and set by
+dotted name ("pd_law.kp"); one outside the plugin's rule is refused like any other.
 """
 
 from __future__ import annotations
@@ -19,6 +26,7 @@ import numpy as np
 import viser.uplot as uplot
 
 import core
+from core import plugin_table
 from core.analysis.envelope import RollingEnvelope
 
 from ...live.runner import COPY_PIECE
@@ -26,6 +34,7 @@ from ...web.viser_guard import guard_of
 from ..callbacks import user_action
 from ..charts import AXIS_PX, PADDING, y_range
 from ..frame import Frame, Section
+from ..inputs import FieldSpec, NumberField
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
@@ -53,8 +62,12 @@ class ChannelFolder(Section):
         # last in the panel, after the controls that exist before it
         with gui.add_folder("Channel (delay, architecture, passivity)"):
             gui.add_markdown("Delay each way; try the wall at 20 ms, then TDPA on.")
-            self.arch = gui.add_dropdown("Architecture", core.ARCHITECTURES, initial_value=ch.architecture,
-                                         hint="acceleration: the paper's eqs. 31-33")
+            archs = plugin_table.architectures()
+            self.arch = gui.add_dropdown("Architecture", archs, initial_value=ch.architecture,
+                                         hint="acceleration: the paper's eqs. 31-33"
+                                              + ("; the others past four-channel are plugins"
+                                                 if plugin_table.controllers() else ""))
+            self._plugin_fields = self._add_plugin_fields(gui, runner.view.params)
             self.delay = gui.add_slider("Delay each way [ms]", 0.0, 500.0, 1.0, _MS[1](ch.delay_s))
             self.jitter = gui.add_slider("Jitter, extra up to [ms]", 0.0, 50.0, 1.0, _MS[1](ch.jitter_s))
             self.loss = gui.add_slider("Packet loss [%]", 0.0, 50.0, 1.0, _PCT[1](ch.loss))
@@ -62,7 +75,7 @@ class ChannelFolder(Section):
                                               hint="tdpa: observer + damper; wave: position-position only")
             self.impedance = gui.add_slider("Wave impedance b [N s/m]", 1.0, 100.0, 1.0, ch.wave_impedance)
             tw = runner.view.twin
-            self.twin_arch = gui.add_dropdown("Twin architecture", ("same", *core.ARCHITECTURES),
+            self.twin_arch = gui.add_dropdown("Twin architecture", ("same", *archs),
                                               initial_value=tw.architecture,
                                               hint="what the compare twin runs on the same hand")
             self.twin_passivity = gui.add_dropdown("Twin passivity", ("same", *core.PASSIVITY_MODES),
@@ -86,15 +99,35 @@ class ChannelFolder(Section):
         self._seen = -1
         self._wire()
 
+    def _add_plugin_fields(self, gui, params) -> list:
+        """A number field (app.gui.inputs: typed, Enter applies) per parameter of each
+        controller plugin, hidden unless its plugin is the architecture: [(plugin name,
+        dotted name, Param, NumberField)]. A value is applied by dotted name through the
+        one command path; one outside the plugin's rule is refused by core, naming it."""
+        given = dict(params.plugin_values)
+        in_use = params.channel.architecture
+        out = []
+        for name, pl in plugin_table.controllers().items():
+            for q in pl.params:
+                path = f"{name}.{q.name}"
+                spec = FieldSpec(path, q.name, q.unit, lambda p, path=path, q=q: dict(p.plugin_values).get(
+                    path, q.default), hint=f"{name}: {q.doc + '; ' if q.doc else ''}{q.rule()}")
+                field = NumberField(gui, spec, float(given.get(path, q.default)),
+                                    lambda v, path=path: self.runner.set_params(**{path: v}), self._refuse)
+                field.visible = name == in_use
+                out.append((name, path, q, field))
+        return out
+
+    def _refuse(self, client, err: Exception) -> None:
+        if client is not None:
+            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
+        self.sync(force=True)
+
     def _wire(self) -> None:
         r = self.runner
 
-        def refuse(client, err):
-            client.add_notification("Refused", str(err), color="red", auto_close_seconds=6.0)
-            self.sync(force=True)
-
         def user(fn):
-            return user_action(fn, refuse, r.errors)
+            return user_action(fn, self._refuse, r.errors)
 
         self.arch.on_update(user(lambda e: r.set_params(architecture=self.arch.value)))
         self.passivity.on_update(user(lambda e: r.set_params(passivity=self.passivity.value)))
@@ -124,9 +157,12 @@ class ChannelFolder(Section):
         want = [(self.arch, ch.architecture), (self.passivity, ch.passivity),
                 (self.twin_arch, v.twin.architecture), (self.twin_passivity, v.twin.passivity)]
         want += [(h, to_gui(getattr(ch, name))) for h, name, (_, to_gui) in self._controls]
-        for h, v in want:
-            if h.value != v:
-                h.value = v
+        for name, _, _, field in self._plugin_fields:
+            field.show(field.spec.get(v.params), force=force)
+            field.visible = name == ch.architecture
+        for h, value in want:
+            if h.value != value:
+                h.value = value
 
     @staticmethod
     def _scales(yr) -> dict:
