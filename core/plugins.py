@@ -191,8 +191,9 @@ def load(source: str | Path) -> list[str]:
                 raise
         else:
             importlib.import_module(key)
-    except ValueError as e:
-        raise ValueError(f"plugin={str(source)!r}: {e}") from None
+    except ValueError as e:  # a refusal from register_*, or ours above
+        msg = str(e)
+        raise ValueError(msg if msg.startswith("plugin=") else f"plugin={str(source)!r}: {msg}") from None
     except Exception as e:  # the file's own error, named with it
         raise ValueError(f"plugin={str(source)!r}: importing it raised {type(e).__name__}: {e}") from None
     finally:

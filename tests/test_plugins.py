@@ -275,3 +275,14 @@ def test_a_plugin_file_that_fails_is_named(tmp_path):
         core.plugins.load(empty)
     with pytest.raises(ValueError, match="no such file"):
         core.plugins.load(tmp_path / "missing.py")
+
+
+def test_the_live_transparency_tab_linearises_a_contact_plugin_and_the_nail():
+    from app.live.workers import environment_for
+
+    z = environment_for(core.SimParams(), "soft_contact")
+    assert z.kind == "wall" and z.stiffness_Npm == pytest.approx(2000.0, rel=1e-6)
+    assert z.damping_Nspm == pytest.approx(5.0, rel=1e-6)
+    e = core.EnvironmentParams()
+    assert environment_for(core.SimParams(), "nail") == core.analysis.transparency.Environment(
+        "wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)

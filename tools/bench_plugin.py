@@ -96,8 +96,8 @@ def doc_block(m: dict) -> str:
     (a, b) = m["load"]
     L += ["", f"{m['rounds']} rounds of {m['seconds']:g} s runs ({m['steps']} steps) each, timed around "
           f"core.simulate (a run's set-up included). Registering it, the kernel already compiled: "
-          f"compile_s {m['compile_s']:.3f} s (its two laws), loading its file (import, compile, probes) {m['register_s']:.3f} s "
-          f"(with its two probe runs). Load average (1 min) {a[0]:.2f} -> {b[0]:.2f}."]
+          f"compile_s {m['compile_s']:.3f} s (its two laws), loading its file (import, compile, "
+          f"probe runs) {m['register_s']:.3f} s. Load average (1 min) {a[0]:.2f} -> {b[0]:.2f}."]
     return "\n".join(L)
 
 

@@ -46,22 +46,16 @@ NICE = 5  # the workers' priority below the server's (0): 10 starved them on a l
 
 
 def environment_for(params, scenario_environment: str):
-    """The linear environment the slave meets in a scenario: the wall (its stiffness and
-    damping), the spring, the nail's contact spring-damper, the Hunt-Crossley contact
-    linearised under the operator robot's push (core.analysis.transparency's
-    hunt_crossley_linearised, the one mapping), or free space."""
-    from core.analysis.transparency import Environment, hunt_crossley_linearised
+    """The linear environment the slave meets in a scenario: core.analysis.transparency's
+    environment_of (the one mapping: wall, spring, the nail's contact, Hunt-Crossley and
+    contact plugins linearised under the operator robot's push), or free space for a
+    contact with no operating point to linearise at (one the push never reaches)."""
+    from core.analysis.transparency import Environment, environment_of
 
-    e = params.environment
-    if scenario_environment == "wall":
-        return Environment("wall", e.wall_stiffness_Npm, e.wall_damping_Nspm)
-    if scenario_environment == "spring":
-        return Environment("spring", e.spring_stiffness_Npm)
-    if scenario_environment == "nail":
-        return Environment("wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)
-    if scenario_environment == "hunt_crossley":
-        return hunt_crossley_linearised(params)
-    return Environment("free")
+    try:
+        return environment_of(params, scenario_environment)
+    except ValueError:
+        return Environment("free")
 
 
 @dataclass(frozen=True)
