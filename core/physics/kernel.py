@@ -275,10 +275,9 @@ def port_passivity(s, p, T, u_m, u_s, e_in_s_rx, e_in_m_rx):
 
 
 @njit(cache=True, inline="always")
-def physics(s, p, u_m, u_s, u_r, x_t):
-    """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
-    true motor forces (u_m, u_s, u_r) [N] held and the hand target x_t [m]. Returns the
-    operator's and the environment's force at the first sub-step (the sample's)."""
+def _substeps(s, p, u_m, u_s, u_r, x_t, contact_plugin):
+    """:func:`physics`'s loop; ``contact_plugin`` a constant at each call site, so each
+    copy keeps only its own environment call."""
     d = p.derived
     op = d.operator
     po = p.operator
@@ -291,7 +290,7 @@ def physics(s, p, u_m, u_s, u_r, x_t):
     f_env0 = 0.0
     for j in range(p.substeps):
         f_op = operator_force(op, x_t, xm, vm, xr, vr, po)
-        if env == PLUGIN_ENVIRONMENT:
+        if contact_plugin:
             f_env = plugin_contact(s.link, p.plugin, xs, vs, dt)
         else:
             f_env, depth = environment_force(env, xs, vs, depth, p.environment)
@@ -308,6 +307,17 @@ def physics(s, p, u_m, u_s, u_r, x_t):
     m.x, m.v, sl.x, sl.v, rb.x, rb.v = xm, vm, xs, vs, xr, vr
     s.nail_depth = depth
     return f_op0, f_env0
+
+
+@njit(cache=True, inline="always")
+def physics(s, p, u_m, u_s, u_r, x_t):
+    """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
+    true motor forces (u_m, u_s, u_r) [N] held and the hand target x_t [m]. Returns the
+    operator's and the environment's force at the first sub-step (the sample's). A
+    contact plugin's loop is a copy of its own: the built-ins' loop has no plugin branch."""
+    if p.derived.environment == PLUGIN_ENVIRONMENT:
+        return _substeps(s, p, u_m, u_s, u_r, x_t, True)
+    return _substeps(s, p, u_m, u_s, u_r, x_t, False)
 
 
 @njit(cache=True, inline="always")
