@@ -275,9 +275,10 @@ def port_passivity(s, p, T, u_m, u_s, e_in_s_rx, e_in_m_rx):
 
 
 @njit(cache=True, inline="always")
-def _substeps(s, p, u_m, u_s, u_r, x_t, contact_plugin):
-    """:func:`physics`'s loop; ``contact_plugin`` a constant at each call site, so each
-    copy keeps only its own environment call."""
+def _substeps(s, p, u_m, u_s, u_r, x_t, contact):
+    """:func:`physics`'s loop, the slave's environment force from ``contact`` (one of the
+    two below; numba compiles the loop once for each, so the built-ins' copy holds no
+    plugin call)."""
     d = p.derived
     op = d.operator
     po = p.operator
@@ -290,10 +291,7 @@ def _substeps(s, p, u_m, u_s, u_r, x_t, contact_plugin):
     f_env0 = 0.0
     for j in range(p.substeps):
         f_op = operator_force(op, x_t, xm, vm, xr, vr, po)
-        if contact_plugin:
-            f_env = plugin_contact(s.link, p.plugin, xs, vs, dt)
-        else:
-            f_env, depth = environment_force(env, xs, vs, depth, p.environment)
+        f_env, depth = contact(s, p, env, xs, vs, depth, dt)
         if j == 0:
             f_op0 = f_op
             f_env0 = f_env
@@ -310,14 +308,24 @@ def _substeps(s, p, u_m, u_s, u_r, x_t, contact_plugin):
 
 
 @njit(cache=True, inline="always")
+def _built_in_contact(s, p, env, x, v, depth, dt):
+    return environment_force(env, x, v, depth, p.environment)
+
+
+@njit(cache=True)
+def _plugin_contact(s, p, env, x, v, depth, dt):
+    return plugin_contact(s.link, p.plugin, x, v, dt), depth
+
+
+@njit(cache=True, inline="always")
 def physics(s, p, u_m, u_s, u_r, x_t):
     """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
     true motor forces (u_m, u_s, u_r) [N] held and the hand target x_t [m]. Returns the
     operator's and the environment's force at the first sub-step (the sample's). A
     contact plugin's loop is a copy of its own: the built-ins' loop has no plugin branch."""
     if p.derived.environment == PLUGIN_ENVIRONMENT:
-        return _substeps(s, p, u_m, u_s, u_r, x_t, True)
-    return _substeps(s, p, u_m, u_s, u_r, x_t, False)
+        return _substeps(s, p, u_m, u_s, u_r, x_t, _plugin_contact)
+    return _substeps(s, p, u_m, u_s, u_r, x_t, _built_in_contact)
 
 
 @njit(cache=True, inline="always")
