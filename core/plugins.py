@@ -68,6 +68,7 @@ from .simulation import simulate
 PROBES = (("drag", 1.0), ("wall", 1.0))
 PROBE_SPEED_MPS = 0.5  # a device held still after 1 s moves slower than this
 _LOADED: dict[str, list[str]] = {}  # what load() read: origin -> the plugins it registered
+_PROBING = [True]  # False while load_all loads what another process has already checked
 _OWN_SCENARIOS: set[str] = set()
 
 
@@ -114,7 +115,7 @@ def register_controller(name: str, master, slave=None, params=(), sides=("accele
                                        n_state, doc, _origin())
     plugin_table.add(pl)
     try:
-        if check:
+        if check and _PROBING[-1]:
             _probe(f"controller plugin {name!r}", [(sc, dur, {"architecture": name}) for sc, dur in PROBES])
     except BaseException:
         plugin_table.remove(name)
@@ -140,7 +141,7 @@ def register_contact(name: str, force, params=(), n_state: int = 0, doc: str = "
         if added:
             SCENARIOS[name] = sc
             _OWN_SCENARIOS.add(name)
-        if check:
+        if check and _PROBING[-1]:
             _probe(f"contact plugin {name!r}", [(sc, PROBES[1][1], {})])
     except BaseException:
         plugin_table.remove(name)
@@ -152,8 +153,14 @@ def register_contact(name: str, force, params=(), n_state: int = 0, doc: str = "
 
 
 def unregister(name: str) -> None:
-    """Forget the plugin ``name`` (and the scenario register_contact added for it)."""
+    """Forget the plugin ``name`` (and the scenario register_contact added for it); a
+    file whose plugins are all forgotten can be loaded again."""
     plugin_table.remove(name)
+    for source, names in list(_LOADED.items()):
+        if name in names:
+            names.remove(name)
+            if not names:
+                del _LOADED[source]
     if name in _OWN_SCENARIOS:
         SCENARIOS.pop(name, None)
         _OWN_SCENARIOS.discard(name)
@@ -212,10 +219,15 @@ def origins() -> list[str]:
     return list(_LOADED)
 
 
-def load_all(sources) -> None:
-    """:func:`load` each source (a worker's start-up)."""
-    for s in sources:
-        load(s)
+def load_all(sources, probe: bool = False) -> None:
+    """:func:`load` each source: a worker's start-up, of sources its caller loaded and
+    checked already, so the probe runs are skipped unless ``probe``."""
+    _PROBING.append(bool(probe))
+    try:
+        for s in sources:
+            load(s)
+    finally:
+        _PROBING.pop()
 
 
 __all__ = [

@@ -286,3 +286,24 @@ def test_the_live_transparency_tab_linearises_a_contact_plugin_and_the_nail():
     e = core.EnvironmentParams()
     assert environment_for(core.SimParams(), "nail") == core.analysis.transparency.Environment(
         "wall", e.nail_stiffness_Npm, e.nail_damping_Nspm)
+
+
+def test_a_worker_loads_without_probing_and_a_forgotten_file_loads_again(scratch, tmp_path):
+    f = tmp_path / "law.py"
+    f.write_text("from core.plugins import register_controller, X, V\n"
+                 "def law(own, held, T, par, state):\n"
+                 "    return -3000.0 * (own[X] - held[X]) - 200.0 * (own[V] - held[V])\n"
+                 "register_controller('worker_law', law, law)\n")
+    runs = []
+    real = core.plugins._probe
+    core.plugins._probe = lambda owner, r: runs.append(owner) or real(owner, r)
+    try:
+        core.plugins.load_all([str(f)])
+        assert runs == [] and "worker_law" in core.plugin_table.architectures()
+        unregister("worker_law")
+        assert str(f.resolve()) not in core.plugins.origins()
+        core.plugins.load(f)  # loads again, and probes
+        assert runs == ["controller plugin 'worker_law'"]
+    finally:
+        core.plugins._probe = real
+        scratch.append("worker_law")

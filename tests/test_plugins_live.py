@@ -26,7 +26,6 @@ def plugin():
     yield names
     for n in names:
         plugins.unregister(n)
-    plugins._LOADED.pop(str((ROOT / PLUGIN).resolve()), None)
 
 
 class FakeClock:
@@ -96,7 +95,8 @@ def folder(plugin):
 def test_the_channel_folder_offers_the_plugin_and_shows_its_fields_only_while_in_use(folder):
     f, r = folder
     assert "pd_law" in f.arch.options and "pd_law" in f.twin_arch.options
-    fields = {path: field for _, path, _, field in f._plugin_fields}
+    # (other test modules may have registered plugins of their own in this process)
+    fields = {path: field for _, path, _, field in f._plugin_fields if path.startswith("pd_law.")}
     assert set(fields) == {"pd_law.kp", "pd_law.kd", "pd_law.kf"}
     kp = fields["pd_law.kp"]
     assert kp.text.label == "kp [1/s^2]" and "position stiffness" in kp.text.hint and "> 0" in kp.text.hint

@@ -92,8 +92,8 @@ def test_bad_input_is_refused_by_name():
         TR.transparency(p, [0.0, 10.0])
     with pytest.raises(ValueError, match=r"frequencies="):
         TR.transparency(p, [6000.0])
-    with pytest.raises(ValueError, match=r"environment='nail'"):
-        TR.transparency(p, [1.0], "nail")
+    with pytest.raises(ValueError, match=r"environment='mud'"):
+        TR.transparency(p, [1.0], "mud")
     with pytest.raises(ValueError, match=r"stiffness_Npm=-1"):
         TR.transparency(p, [1.0], ("wall", -1.0, 0.0))
     with pytest.raises(ValueError, match=r"load_N=nan"):
