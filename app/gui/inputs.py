@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import core
+from core import plugin_table
 from core.physics.filters import gain_bounds
 
 from ..prose import format_number, parse_number
@@ -71,6 +72,24 @@ class FieldSpec:
     def title(self) -> str:
         """The text field's label: name and unit."""
         return f"{self.label} [{self.unit}]" if self.unit else self.label
+
+
+def plugin_spec(owner: str, q: plugin_table.Param) -> FieldSpec:
+    """The field of plugin ``owner``'s parameter ``q``, set by dotted name ("pd_law.kp"):
+    label its name and unit, hint its doc and rule (the plugin's own, which core applies),
+    read from the parameters' plugin values (its default until set)."""
+    path = f"{owner}.{q.name}"
+    return FieldSpec(path, q.name, q.unit, lambda p: dict(p.plugin_values).get(path, q.default),
+                     hint=f"{owner}: {q.doc + '; ' if q.doc else ''}{q.rule()}")
+
+
+def rule_words(name: str) -> str:
+    """The single-field rule core.params declares for parameter ``name`` (short or
+    dotted), in the words a plugin parameter's rule is put in ("finite, >= 1 and <= 3"):
+    read from core.params.constraints, never restated here."""
+    path = core.params.resolve_name(name)
+    default = core.SimParams().flat()[path]
+    return plugin_table.Param(path.split(".")[-1], default, **core.params.constraints(path)).rule()
 
 
 class NumberField:

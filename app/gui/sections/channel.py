@@ -34,7 +34,7 @@ from ...web.viser_guard import guard_of
 from ..callbacks import user_action
 from ..charts import AXIS_PX, PADDING, y_range
 from ..frame import Frame, Section
-from ..inputs import FieldSpec, NumberField
+from ..inputs import NumberField, plugin_spec
 
 log = logging.getLogger("yanksim.panel")
 WINDOW_S = 4.0
@@ -109,9 +109,8 @@ class ChannelFolder(Section):
         out = []
         for name, pl in plugin_table.controllers().items():
             for q in pl.params:
-                path = f"{name}.{q.name}"
-                spec = FieldSpec(path, q.name, q.unit, lambda p, path=path, q=q: dict(p.plugin_values).get(
-                    path, q.default), hint=f"{name}: {q.doc + '; ' if q.doc else ''}{q.rule()}")
+                spec = plugin_spec(name, q)
+                path = spec.name
                 field = NumberField(gui, spec, float(given.get(path, q.default)),
                                     lambda v, path=path: self.runner.set_params(**{path: v}), self._refuse)
                 field.visible = name == in_use
