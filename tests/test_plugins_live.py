@@ -139,3 +139,65 @@ def test_the_transparency_workers_load_the_plugins_of_the_server(plugin):
         assert tr.architecture == "pd_law" and len(tr.frequencies_hz) == len(FREQUENCIES_HZ)
     finally:
         w.stop()
+
+
+@pytest.fixture
+def environment(plugin):
+    """The Environment folder's contact fields on a real viser server and runner."""
+    from app.gui.sections.environment import EnvironmentFields
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    r, clock = make(scenario="free")
+    with server.gui.add_folder("Environment"):
+        f = EnvironmentFields(types.SimpleNamespace(server=server, runner=r))
+    yield f, r, clock
+    server.stop()
+
+
+def test_the_contact_fields_show_only_while_their_environment_is_the_scenarios(environment):
+    f, r, _ = environment
+    by_name = {name: field for _, name, field in f.fields}
+    plug = {"soft_contact.x_c", "soft_contact.k", "soft_contact.d"}
+    hc = {"hc_m", "hc_stiffness_Npmn", "hc_exponent", "hc_damping_spm"}
+    assert set(by_name) == plug | hc
+    k = by_name["soft_contact.k"]
+    assert k.text.label == "k [N/m]" and "stiffness" in k.text.hint and "> 0 and <= 100000" in k.text.hint
+    assert k.text.value == "2000"
+    n = by_name["hc_exponent"]  # its rule is core.params', in the words a plugin's rule is put in
+    assert core.params.constraints("environment.hc_exponent") == {"ge": 1.0, "le": 3.0}
+    assert "finite, >= 1 and <= 3" in n.text.hint and n.text.value == "1.5"
+    assert by_name["hc_stiffness_Npmn"].text.label == "contact stiffness k [N/m^n]"
+
+    def shown():
+        return {name for _, name, field in f.fields if field.visible and field.form.visible}
+
+    assert shown() == set()  # free: no contact
+    for scenario, want in (("soft_contact", plug), ("hunt_crossley", hc), ("wall", set()),
+                           ("soft_contact", plug)):
+        r.set_scenario(scenario)
+        f.sync()
+        assert shown() == want, scenario
+
+
+def test_a_contact_field_applies_and_a_refused_value_changes_nothing_while_the_run_goes_on(environment):
+    f, r, clock = environment
+    r.set_scenario("soft_contact")
+    f.sync()
+    by_name = {name: field for _, name, field in f.fields}
+    told = []
+    client = types.SimpleNamespace(add_notification=lambda title, body, **kw: told.append((title, body)))
+    by_name["soft_contact.k"]._commit(client, 3000.0)
+    by_name["hc_exponent"]._commit(client, 2.0)  # hidden here, but it applies like the others
+    p = r.view.params
+    assert dict(p.plugin_values)["soft_contact.k"] == 3000.0 and p.environment.hc_exponent == 2.0 and not told
+    before, version = r.view.params, r.view.version
+    by_name["soft_contact.k"]._commit(client, 1e6)
+    by_name["hc_exponent"]._commit(client, 5.0)
+    assert [t for t, _ in told] == ["Refused", "Refused"]
+    assert told[0][1].startswith("soft_contact.k=1000000.0: must be finite, > 0 and <= 100000")
+    assert told[1][1].startswith("hc_exponent=5.0: must be within [1, 3]")
+    assert r.view.params == before and r.view.version == version
+    assert by_name["soft_contact.k"].text.value == "3000" and by_name["hc_exponent"].text.value == "2"
+    t = r.view.t
+    run_for(r, clock, 0.1)
+    assert r.view.t > t and r.view.fault == ""

@@ -41,6 +41,7 @@ from .impact import ImpactView
 from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .scene import fit_camera
 from .sections.channel import add_channel_folder
+from .sections.environment import add_environment_fields
 from .sections.replay import add_replay_folder
 from .sections.transparency import add_transparency_tab
 
@@ -316,6 +317,7 @@ class Panel:
         with gui.add_folder("Environment"):
             for spec in WALL:
                 self._field(spec, v.params)
+            self.environment = add_environment_fields(self)  # Hunt-Crossley's, a contact plugin's
         with gui.add_folder("Record"):
             with gui.add_form(None) as self._seconds_form:
                 self.rec_seconds = gui.add_text("Seconds to export [s]", "10", hint="1 to 30; Enter applies")
