@@ -2,7 +2,9 @@
 tests/plugins/pd_law.py`, headless Chromium at 1280x720. The Channel folder's
 Architecture dropdown offers pd_law; choosing it shows the plugin's parameter fields,
 a typed kp reaches the server (read back through the API), a kf outside its rule is
-refused in the page and changes nothing, and the run goes on: the slave follows."""
+refused in the page and changes nothing, and the run goes on: the slave follows. The
+contact plugin soft_contact: choosing its scenario shows its parameter fields in the
+Environment folder, a typed k reaches the server, one outside its rule is refused."""
 
 from __future__ import annotations
 
@@ -19,7 +21,8 @@ def page(plugin_server, browser):
     pg, frame = open_page(browser, plugin_server, (1280, 720), ready_text=FOLDER)
     yield pg, frame
     plugin_server.client.patch("/api/params", json={"architecture": "acceleration", "pd_law.kp": 3000.0,
-                                                    "pd_law.kf": 0.25})
+                                                    "pd_law.kf": 0.25, "soft_contact.k": 2000.0})
+    plugin_server.client.put("/api/scenario", json={"name": "free"})
     pg.close()
 
 
@@ -74,3 +77,34 @@ def test_choosing_the_plugin_and_typing_its_gain_reaches_the_server_and_the_run_
     frame.get_by_role("option", name="acceleration").click()
     assert conftest.wait_for(lambda: params(s)["channel.architecture"] == "acceleration", 5.0)
     kp.wait_for(state="hidden", timeout=5000)
+
+
+def test_the_contact_plugins_scenario_shows_its_fields_and_a_typed_k_reaches_the_server(plugin_server, page):
+    pg, frame = page
+    s = plugin_server
+    scenario = frame.get_by_label("Scenario", exact=True)
+    if not scenario.is_visible():  # the folder is closed: open it
+        frame.get_by_text("Scenario and run", exact=True).click()
+    k = box_of(frame, "k [N/m]")
+    assert not k.is_visible()  # a contact's fields show only in its environment
+    scenario.scroll_into_view_if_needed()
+    scenario.click()
+    frame.get_by_role("option", name="soft_contact").click()
+    assert conftest.wait_for(lambda: s.client.get("/api/state").json()["scenario"] == "soft_contact", 30.0)
+    k.wait_for(state="visible", timeout=10000)
+    assert k.input_value() == "2000" and not box_of(frame, "contact exponent n").is_visible()
+    type_into(k, "3500")
+    assert conftest.wait_for(lambda: params(s)["soft_contact.k"] == 3500.0, 5.0), params(s)["soft_contact.k"]
+    before = params(s)
+    type_into(k, "1e6")  # beyond the plugin's rule: refused in the page, nothing changes
+    told = "soft_contact.k=1000000.0: must be finite, > 0 and <= 100000"
+    frame.get_by_text(told).first.wait_for(timeout=5000)
+    assert params(s) == before
+    assert conftest.wait_for(lambda: k.input_value() == "3500", 4.0)
+    st = s.client.get("/api/state").json()
+    assert st["fault"] == "" and not st["paused"]
+    # another scenario: the fields hide again
+    scenario.click()
+    frame.get_by_role("option", name="free").click()
+    assert conftest.wait_for(lambda: s.client.get("/api/state").json()["scenario"] == "free", 10.0)
+    k.wait_for(state="hidden", timeout=5000)
