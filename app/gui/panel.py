@@ -12,7 +12,10 @@ pulled into the controls by :meth:`Panel.sync`, as programmatic updates
 Folders added by other modules hook in with one call each at the end of
 ``Panel.__init__`` (``add_channel_folder(self)``), which registers the section
 (:meth:`Panel.add_section`, app.gui.frame.Section): the panel calls its ``on_frame``
-once a frame and its ``sync`` with its own. Nothing is patched.
+once a frame and its ``sync`` with its own. Nothing is patched. The Environment folder's
+contact fields (Hunt-Crossley's, a contact plugin's: app.gui.sections.environment) are
+such a section, added inside that folder; the wall's stiffness is the panel's own field,
+shown in every scenario.
 """
 
 from __future__ import annotations
