@@ -12,7 +12,10 @@ pulled into the controls by :meth:`Panel.sync`, as programmatic updates
 Folders added by other modules hook in with one call each at the end of
 ``Panel.__init__`` (``add_channel_folder(self)``), which registers the section
 (:meth:`Panel.add_section`, app.gui.frame.Section): the panel calls its ``on_frame``
-once a frame and its ``sync`` with its own. Nothing is patched.
+once a frame and its ``sync`` with its own. Nothing is patched. The Environment folder's
+contact fields (Hunt-Crossley's, a contact plugin's: app.gui.sections.environment) are
+such a section, added inside that folder; the wall's stiffness is the panel's own field,
+shown in every scenario.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from .impact import ImpactView
 from .inputs import FieldSpec, NumberField, filter_rule, format_number, parse_number
 from .scene import fit_camera
 from .sections.channel import add_channel_folder
+from .sections.environment import add_environment_fields
 from .sections.replay import add_replay_folder
 from .sections.transparency import add_transparency_tab
 
@@ -316,6 +320,7 @@ class Panel:
         with gui.add_folder("Environment"):
             for spec in WALL:
                 self._field(spec, v.params)
+            self.environment = add_environment_fields(self)  # Hunt-Crossley's, a contact plugin's
         with gui.add_folder("Record"):
             with gui.add_form(None) as self._seconds_form:
                 self.rec_seconds = gui.add_text("Seconds to export [s]", "10", hint="1 to 30; Enter applies")
