@@ -201,3 +201,38 @@ def test_a_contact_field_applies_and_a_refused_value_changes_nothing_while_the_r
     t = r.view.t
     run_for(r, clock, 0.1)
     assert r.view.t > t and r.view.fault == ""
+
+
+def test_a_bad_plugin_is_refused_while_the_runner_thread_runs_on(plugin):
+    """Registering is done beside a running simulation: a refused law (non-finite, wrong
+    signature, diverging) leaves the runner's run, its parameters and the table as they were."""
+    import math
+
+    from core.plugins import V, X, register_controller
+
+    def nan_law(own, held, T, par, state):
+        return math.nan
+
+    def two(own, held):
+        return 0.0
+
+    def runaway(own, held, T, par, state):
+        return 20.0 * own[V] + 3000.0 * own[X]
+
+    r = Runner(scenario="free")
+    r.set_params(architecture="pd_law")
+    r.start()
+    try:
+        time.sleep(0.3)
+        before, t0 = r.view.params, r.view.t
+        for name, law, kw in (("nan_law", nan_law, {}), ("two", two, {}),
+                              ("runaway", runaway, {"sides": ("force", "force")})):
+            with pytest.raises(ValueError, match=f"controller plugin '{name}'"):
+                register_controller(name, law, **kw)
+            assert name not in core.plugin_table.architectures()
+        time.sleep(0.3)
+        v = r.view
+        assert v.t > t0 and v.fault == "" and v.params == before
+        assert all(math.isfinite(x) for x in v.state.values())
+    finally:
+        r.stop()
