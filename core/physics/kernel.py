@@ -317,6 +317,13 @@ def _plugin_contact(s, p, env, x, v, depth, dt):
     return plugin_contact(s.link, p.plugin, x, v, dt), depth
 
 
+@njit(cache=True)
+def _plugin_substeps(s, p, u_m, u_s, u_r, x_t):
+    """The loop with a contact plugin's call: a function of its own, called rather than
+    inlined, so it is compiled once for every kernel that reaches it, not in each."""
+    return _substeps(s, p, u_m, u_s, u_r, x_t, _plugin_contact)
+
+
 @njit(cache=True, inline="always")
 def physics(s, p, u_m, u_s, u_r, x_t):
     """Step 5: ``substeps`` semi-implicit Euler sub-steps of the plants (eq. 1) with the
@@ -324,7 +331,7 @@ def physics(s, p, u_m, u_s, u_r, x_t):
     operator's and the environment's force at the first sub-step (the sample's). A
     contact plugin's loop is a copy of its own: the built-ins' loop has no plugin branch."""
     if p.derived.environment == PLUGIN_ENVIRONMENT:
-        return _substeps(s, p, u_m, u_s, u_r, x_t, _plugin_contact)
+        return _plugin_substeps(s, p, u_m, u_s, u_r, x_t)
     return _substeps(s, p, u_m, u_s, u_r, x_t, _built_in_contact)
 
 
