@@ -11,6 +11,7 @@ the field, the value and the rule.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 from dataclasses import dataclass, field, fields, replace
 from typing import ClassVar
@@ -552,8 +553,10 @@ class SimParams:
         for name, value in pv:
             q = plugin_table.param(name) if isinstance(name, str) else None
             if q is None:
-                raise ValueError(f"{name!r}: unknown parameter (no registered plugin has it: see "
-                                 f"SimParams().flat() for the names)")
+                close = difflib.get_close_matches(str(name), parameter_names(), n=1)
+                hint = f"did you mean {close[0]!r}? " if close else ""
+                raise ValueError(f"{name!r}: unknown parameter ({hint}no registered plugin has it: see "
+                                 f"SimParams().flat() or `yanksim params` for the names)")
             v = q.check(value, name)
             if v != q.default:  # only what differs from the defaults: equal sets compare equal
                 out[name] = v
@@ -667,7 +670,10 @@ def resolve_name(name: str) -> str:
         return name
     if name.split(".")[-1] in {f.name for f in fields(PlantParams)}:
         raise ValueError(f"{name!r}: ambiguous, say master.{name}, slave.{name} or robot.{name}")
-    raise ValueError(f"{name!r}: unknown parameter (see SimParams().flat() for the names)")
+    close = difflib.get_close_matches(name, parameter_names(), n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    raise ValueError(f"{name!r}: unknown parameter ({hint}see SimParams().flat() or `yanksim params` for "
+                     f"the names)")
 
 
 def parameter_names() -> list[str]:

@@ -156,7 +156,7 @@ def _refuse(owner: str, e: Exception, signature: str):
                      f"(numba: {why})") from None
 
 
-def _compile_law(owner: str, law, n_par: int):
+def _compile_law(owner: str, law, n_par: int, n_state: int):
     """A cfunc ``void(double *in, double *out)`` around ``law``: in is
     core.physics.kernel.plugin_laws' tuple, out the command and the state."""
     jl = _typed(owner, law, (_ARR, _ARR, types.float64, _ARR, _ARR), LAW_SIGNATURE)
@@ -164,29 +164,28 @@ def _compile_law(owner: str, law, n_par: int):
 
     def wrapper(ins, out):
         v = carray(ins, (_LAW_IN,))
-        state = v[s0:s0 + LAW_STATE]
-        c = jl(v[0:_N_OWN], v[_N_OWN:_N_OWN + _N_HELD], v[_N_OWN + _N_HELD], v[p0:p0 + n_par], state)
+        c = jl(v[0:_N_OWN], v[_N_OWN:_N_OWN + _N_HELD], v[_N_OWN + _N_HELD], v[p0:p0 + n_par],
+               v[s0:s0 + n_state])  # len(state) is n_state, len(par) the spec's
         o = carray(out, (1 + LAW_STATE,))
         o[0] = c
         for i in range(LAW_STATE):
-            o[1 + i] = state[i]
+            o[1 + i] = v[s0 + i]
 
     return _cfunc(owner, wrapper, LAW_SIGNATURE), jl
 
 
-def _compile_contact(owner: str, force, n_par: int):
+def _compile_contact(owner: str, force, n_par: int, n_state: int):
     """A cfunc around a contact model: in is core.physics.kernel.plugin_contact's tuple."""
     jf = _typed(owner, force, (types.float64, types.float64, types.float64, _ARR, _ARR), CONTACT_SIGNATURE)
     p0 = 3 + CONTACT_STATE
 
     def wrapper(ins, out):
         v = carray(ins, (_CONTACT_IN,))
-        state = v[3:3 + CONTACT_STATE]
-        f = jf(v[0], v[1], v[2], v[p0:p0 + n_par], state)
+        f = jf(v[0], v[1], v[2], v[p0:p0 + n_par], v[3:3 + n_state])
         o = carray(out, (1 + CONTACT_STATE,))
         o[0] = f
         for i in range(CONTACT_STATE):
-            o[1 + i] = state[i]
+            o[1 + i] = v[3 + i]
 
     return _cfunc(owner, wrapper, CONTACT_SIGNATURE), jf
 
@@ -272,8 +271,8 @@ def build_controller(name, master, slave, params=(), sides=("acceleration", "acc
     for side, fn in (("master", master), ("slave", slave)):
         _arity(f"{owner}, {side} law", fn, LAW_SIGNATURE)
     t0 = time.perf_counter()
-    cm, jm = _compile_law(f"{owner}, master law", master, len(params))
-    cs, js = (cm, jm) if slave is master else _compile_law(f"{owner}, slave law", slave, len(params))
+    cm, jm = _compile_law(f"{owner}, master law", master, len(params), n_state)
+    cs, js = (cm, jm) if slave is master else _compile_law(f"{owner}, slave law", slave, len(params), n_state)
     return ControllerPlugin(name, jm, js, params, sides, n_state, doc, origin, (cm.address, cs.address),
                             time.perf_counter() - t0, (cm, cs))
 
@@ -287,7 +286,7 @@ def build_contact(name, force, params=(), n_state=0, doc="", origin="") -> Conta
         raise ValueError(f"{owner}: n_state={n_state!r}: must be an integer in [0, {CONTACT_STATE}]")
     _arity(owner, force, CONTACT_SIGNATURE)
     t0 = time.perf_counter()
-    c, jf = _compile_contact(owner, force, len(params))
+    c, jf = _compile_contact(owner, force, len(params), n_state)
     return ContactPlugin(name, jf, params, n_state, doc, origin, c.address, time.perf_counter() - t0, (c,))
 
 

@@ -154,7 +154,12 @@ def register_contact(name: str, force, params=(), n_state: int = 0, doc: str = "
 
 def unregister(name: str) -> None:
     """Forget the plugin ``name`` (and the scenario register_contact added for it); a
-    file whose plugins are all forgotten can be loaded again."""
+    file whose plugins are all forgotten can be loaded again. ValueError if no plugin
+    has that name."""
+    if plugin_table.plugin(name) is None:
+        what = "a built-in, not a plugin" if name in plugin_table.RESERVED else "not registered"
+        raise ValueError(f"plugin name={name!r}: {what} (registered: "
+                         f"{list(plugin_table.controllers()) + list(plugin_table.contacts())})")
     plugin_table.remove(name)
     for source, names in list(_LOADED.items()):
         if name in names:

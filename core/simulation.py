@@ -77,6 +77,8 @@ class Result:
     scenario: str = ""
     force_control: str = ""
     fault: str = ""
+    architecture: str = ""   # channel.architecture of the run (a built-in or a plugin)
+    plugin_values: str = ""  # the plugin parameters set, "name.p=v ..." ("" for none)
 
     @classmethod
     def from_array(cls, data: np.ndarray, **meta) -> Result:
@@ -93,20 +95,46 @@ class Result:
     def to_csv(self, path) -> None:
         """Write every channel as CSV: comment lines first (how to read it, the scenario and
         mode, every channel's unit), then a header line and one row a sample."""
+        extra = f" architecture={self.architecture}" if self.architecture else ""
+        extra += f" {self.plugin_values}" if self.plugin_values else ""
         text = samples_csv(self.array(), f"yanksim run, {CSV_READ_HINT}\nscenario={self.scenario} "
-                                         f"force_control={self.force_control}\n{csv_units()}")
+                                         f"force_control={self.force_control}{extra}\n{csv_units()}")
         with open(path, "w") as f:
             f.write(text)
 
     def to_npz(self, path) -> None:
         """Write every channel and the metadata to a numpy .npz file."""
         meta = json.dumps({"scenario": self.scenario, "force_control": self.force_control,
-                           "fault": self.fault})
+                           "fault": self.fault, "architecture": self.architecture,
+                           "plugin_values": self.plugin_values})
         np.savez(path, meta=np.array(meta), **{c: getattr(self, c) for c in CHANNELS})
 
 
 _CHANNEL_FIELDS = tuple(f.name for f in dataclasses.fields(Result))[:N_CHANNELS]
 assert _CHANNEL_FIELDS == CHANNELS, "Result fields must follow core.records.CHANNELS"
+
+
+def run_labels(params: SimParams) -> dict[str, str]:
+    """What a Result says of the law that made it: its architecture, and the plugin
+    parameters set ("pd_law.kp=2000 ..."), so a saved run names its controller."""
+    return {"architecture": params.channel.architecture,
+            "plugin_values": " ".join(f"{k}={v:g}" for k, v in params.plugin_values)}
+
+
+def _check_plugin_values_in_use(params: SimParams, scenario: Scenario) -> None:
+    """A one-shot run given a plugin's parameter whose plugin it does not use is a
+    mistake (the value would change nothing): ValueError naming it and what to add."""
+    from . import plugin_table
+
+    for name, _v in params.plugin_values:
+        owner = name.split(".")[0]
+        if owner in plugin_table.controllers() and params.channel.architecture != owner:
+            raise ValueError(f"{name}: set, but the architecture is {params.channel.architecture!r}, so "
+                             f"it would change nothing: add architecture={owner!r} (--architecture "
+                             f"{owner})")
+        if owner in plugin_table.contacts() and scenario.environment != owner:
+            raise ValueError(f"{name}: set, but the slave meets {scenario.environment!r}, so it would "
+                             f"change nothing: run the scenario {owner!r} or environment={owner!r}")
 
 
 def _script(scenario: Scenario, params: SimParams) -> tuple[np.ndarray, np.ndarray]:
@@ -243,7 +271,8 @@ class Simulation:
     def step(self, n: int) -> Result:
         """Advance n control periods; returns their samples (a fault stops it early)."""
         return Result.from_array(self.step_array(n), scenario=self._scenario.name,
-                                 force_control=self.force_control, fault=self.fault)
+                                 force_control=self.force_control, fault=self.fault,
+                                 **run_labels(self._params))
 
     def step_array(self, n: int) -> np.ndarray:
         """As :meth:`step`, the samples as a new channels x samples array (rows in
@@ -380,6 +409,7 @@ def simulate(scenario: str | Scenario = "wall", force_control: str = "PD", durat
     if not (isinstance(duration, (int, float)) and math.isfinite(duration) and 0 < duration <= 3600):
         raise ValueError(f"duration={duration!r}: must be a number of seconds in (0, 3600]")
     n = int(round(duration / p.T_s))
+    _check_plugin_values_in_use(p, sc)
     sim = Simulation(p, sc, buffer=n, operator=operator)
     r = sim.step(n)
     return r

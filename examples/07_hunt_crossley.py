@@ -54,25 +54,26 @@ def closed_form(u_in):
     return lo / u_in
 
 
-rec = pack(P, "hunt_crossley", "robot")[0].environment  # the kernel's parameter record
-print(f"{'v_in [m/s]':>10} {'e simulated':>12} {'e closed form':>14} {'1 - 2/3 lambda v':>17}")
-for v_in in (0.005, 0.02, 0.05, 0.1, 0.2):
-    e = rebound_speed(v_in, P.slave.mass_kg, P.T_s / P.substeps, rec) / v_in
-    lv = E.hc_damping_spm * v_in
-    print(f"{v_in:10.3f} {e:12.5f} {closed_form(lv):14.5f} {1 - 2 * lv / 3:17.5f}")
+if __name__ == "__main__":  # importing (yanksim serve --plugin this file) only registers hc_plugin
+    rec = pack(P, "hunt_crossley", "robot")[0].environment  # the kernel's parameter record
+    print(f"{'v_in [m/s]':>10} {'e simulated':>12} {'e closed form':>14} {'1 - 2/3 lambda v':>17}")
+    for v_in in (0.005, 0.02, 0.05, 0.1, 0.2):
+        e = rebound_speed(v_in, P.slave.mass_kg, P.T_s / P.substeps, rec) / v_in
+        lv = E.hc_damping_spm * v_in
+        print(f"{v_in:10.3f} {e:12.5f} {closed_form(lv):14.5f} {1 - 2 * lv / 3:17.5f}")
 
-env = hunt_crossley_linearised(P)
-freqs = np.array([1.0, 10.0, 100.0])
-tr = core.transparency(P, freqs, "hunt_crossley")
-print(f"Z_e linearised at {P.operator.constant_force_N:g} N: k = {env.stiffness_Npm:.4g} N/m, "
-      f"d = {env.damping_Nspm:.4g} N s/m; |Z_e| at 1, 10, 100 Hz = "
-      + ", ".join(f"{z:.4g}" for z in np.abs(env.impedance(2 * np.pi * freqs))) + " N s/m; |Z_t|/|Z_e| = "
-      + ", ".join(f"{z:.3f}" for z in np.abs(tr.Z_t / tr.Z_e)))
+    env = hunt_crossley_linearised(P)
+    freqs = np.array([1.0, 10.0, 100.0])
+    tr = core.transparency(P, freqs, "hunt_crossley")
+    print(f"Z_e linearised at {P.operator.constant_force_N:g} N: k = {env.stiffness_Npm:.4g} N/m, "
+          f"d = {env.damping_Nspm:.4g} N s/m; |Z_e| at 1, 10, 100 Hz = "
+          + ", ".join(f"{z:.4g}" for z in np.abs(env.impedance(2 * np.pi * freqs))) + " N s/m; |Z_t|/|Z_e| = "
+          + ", ".join(f"{z:.3f}" for z in np.abs(tr.Z_t / tr.Z_e)))
 
-duration = 0.5 if os.environ.get("YANKSIM_EXAMPLE_QUICK") else 2.0  # the tests shorten it
-built_in = core.simulate("hunt_crossley", duration=duration)
-plugin = core.simulate("hunt_crossley", environment="hc_plugin", duration=duration)
-print(f"experiment 1, {duration:g} s: peak contact force {built_in.f_env.max():.3f} N, at rest "
-      f"{built_in.f_env[-100:].mean():.3f} N; plugin - built-in: max |f_env| difference "
-      f"{np.max(np.abs(plugin.f_env - built_in.f_env)):.3g} N, max |x_s| difference "
-      f"{np.max(np.abs(plugin.x_s - built_in.x_s)):.3g} m")
+    duration = 0.5 if os.environ.get("YANKSIM_EXAMPLE_QUICK") else 2.0  # the tests shorten it
+    built_in = core.simulate("hunt_crossley", duration=duration)
+    plugin = core.simulate("hunt_crossley", environment="hc_plugin", duration=duration)
+    print(f"experiment 1, {duration:g} s: peak contact force {built_in.f_env.max():.3f} N, at rest "
+          f"{built_in.f_env[-100:].mean():.3f} N; plugin - built-in: max |f_env| difference "
+          f"{np.max(np.abs(plugin.f_env - built_in.f_env)):.3g} N, max |x_s| difference "
+          f"{np.max(np.abs(plugin.x_s - built_in.x_s)):.3g} m")

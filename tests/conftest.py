@@ -75,6 +75,18 @@ def plugin_server():
         s.stop()
 
 
+@pytest.fixture(autouse=True, scope="module")
+def _forget_plugins():
+    """Plugins a test module registers in this process are forgotten after it, so no
+    other module sees them (a plugin is per process: core.plugins)."""
+    from core import plugin_table, plugins
+
+    before = set(plugin_table.controllers()) | set(plugin_table.contacts())
+    yield
+    for name in (set(plugin_table.controllers()) | set(plugin_table.contacts())) - before:
+        plugins.unregister(name)
+
+
 @pytest.fixture(autouse=True)
 def _restore_server(request):
     """Tests that use the shared server leave it as they found it: Table I, the free

@@ -75,7 +75,8 @@ def test_params_lists_every_name_with_default_and_rule():
     p = yanksim("params")
     assert p.returncode == 0, p.stderr
     names = [ln.split()[0] for ln in p.stdout.splitlines() if ln.strip()]
-    assert names == list(core.SimParams().flat())
+    # (the built-ins: plugins other tests registered in this process are not the child's)
+    assert names == [n for n in core.SimParams().flat() if core.plugin_table.param(n) is None]
     line = next(ln for ln in p.stdout.splitlines() if ln.startswith("environment.wall_stiffness_Npm "))
     assert "100000.0" in line and "> 0" in line
     assert "one of acceleration, position-position" in yanksim("params", "--grep", "architecture").stdout

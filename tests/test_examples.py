@@ -36,7 +36,7 @@ def test_example_runs_and_says_what_it_shows(path, tmp_path):
     assert checks.get(path.name, lambda: True)(), p.stdout
 
 
-def test_the_plugin_examples_load_as_plugin_files_without_running_their_demonstration():
+def test_the_plugin_examples_load_as_plugin_files_without_running_their_demonstration(capsys):
     """What ``yanksim serve --plugin examples/06_custom_controller.py`` does: importing
     registers the plugins; the comparison under ``__main__`` does not run."""
     import core
@@ -45,3 +45,4 @@ def test_the_plugin_examples_load_as_plugin_files_without_running_their_demonstr
     assert core.plugins.load(root / "06_custom_controller.py") == ["fd_law"]
     assert core.plugins.load(root / "07_hunt_crossley.py") == ["hc_plugin"]
     assert "fd_law" in core.plugins.architectures() and "hc_plugin" in core.SCENARIOS
+    assert capsys.readouterr().out == ""  # nothing printed: no demonstration ran

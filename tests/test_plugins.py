@@ -307,3 +307,22 @@ def test_a_worker_loads_without_probing_and_a_forgotten_file_loads_again(scratch
     finally:
         core.plugins._probe = real
         scratch.append("worker_law")
+
+
+def test_a_run_names_its_law_and_refuses_a_plugin_parameter_it_would_not_use(tmp_path):
+    with pytest.raises(ValueError, match=r"pd_law.kf: set, but the architecture is 'acceleration'.*"
+                                         r"add architecture='pd_law'"):
+        core.simulate("wall", duration=0.1, **{"pd_law.kf": 0.5})
+    with pytest.raises(ValueError, match=r"soft_contact.k: set, but the slave meets 'wall'"):
+        core.simulate("wall", duration=0.1, **{"soft_contact.k": 3000.0})
+    with pytest.raises(ValueError, match=r"'pd_law.kpp': unknown parameter \(did you mean 'pd_law.kp'\?"):
+        core.SimParams().replace(**{"pd_law.kpp": 1.0})
+    r = core.simulate("wall", duration=0.1, architecture="pd_law", **{"pd_law.kf": 0.5})
+    assert r.architecture == "pd_law" and r.plugin_values == "pd_law.kf=0.5"
+    r.to_csv(tmp_path / "r.csv")
+    head = (tmp_path / "r.csv").read_text().splitlines()[:3]
+    assert any("architecture=pd_law pd_law.kf=0.5" in ln for ln in head)
+    with pytest.raises(ValueError, match="'acceleration': a built-in, not a plugin"):
+        unregister("acceleration")
+    with pytest.raises(ValueError, match="'zzz': not registered"):
+        unregister("zzz")

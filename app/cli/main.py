@@ -20,7 +20,10 @@ def summary(r) -> dict:
     from core import metrics
 
     T = float(r.t[1] - r.t[0]) if len(r.t) > 1 else 0.0
-    s = {"scenario": r.scenario, "force_control": r.force_control, "duration_s": len(r.t) * T,
+    s = {"scenario": r.scenario, "architecture": r.architecture, "force_control": r.force_control}
+    if r.plugin_values:
+        s["plugin_values"] = r.plugin_values
+    s |= {"duration_s": len(r.t) * T,
          "peak_f_env_N": float(r.f_env.max()), "peak_f_s_N": float(r.f_s.max()),
          "peak_abs_f_m_N": float(abs(r.f_m).max()), "final_x_m_mm": float(r.x_m[-1] * 1e3),
          "final_x_s_mm": float(r.x_s[-1] * 1e3), "nail_depth_mm": float(r.nail_depth[-1] * 1e3),

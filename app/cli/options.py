@@ -49,8 +49,8 @@ def check_out_path(flag: str, path: str, directory: bool = False) -> None:
 
 PLUGIN_HELP = ("a plugin: a .py file (or a module's dotted name) that registers controller or "
                "contact laws (core.plugins), loaded before the other options are read, so its "
-               "architectures, environments, scenarios and dotted parameters (--set name.kp=...) "
-               "are accepted; repeatable")
+               "architectures, environments, scenarios and dotted parameters (name.kp) are "
+               "accepted; repeatable")
 
 
 def plugin_sources(argv: list[str]) -> list[str]:
