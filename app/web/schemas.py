@@ -17,7 +17,7 @@ import re
 from typing import Literal
 
 from fastapi import HTTPException
-from pydantic import BaseModel, ConfigDict, Field, create_model
+from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
 
 import core
 from core import plugin_table
@@ -109,9 +109,22 @@ def _param_model() -> type[BaseModel]:
         # no None in the type: an explicit null is a 422; absent stays None (not validated)
         fields[name.replace(".", "__")] = (typ, Field(default=None, alias=name, description=desc,
                                                      json_schema_extra=schema or None))
+    known = set(parameter_names())
+
+    def _known_names(cls, data):
+        # an unknown name answered as core answers it (the nearest name suggested), not
+        # as pydantic's "Extra inputs are not permitted"
+        if isinstance(data, dict):
+            for key in data:
+                if key not in known:
+                    core.params.resolve_name(str(key))  # raises the ValueError with the hint
+        return data
+
     return create_model("ParamsPatch", __config__=ConfigDict(**_STRICT, populate_by_name=False),
                         __doc__="Parameters to change, by dotted or unique short name; absent ones "
-                                "keep their value.", **fields)
+                                "keep their value.",
+                        __validators__={"known_names": model_validator(mode="before")(_known_names)},
+                        **fields)
 
 
 _BUILT: dict[tuple, type[BaseModel]] = {}
