@@ -536,7 +536,10 @@ class Panel:
             f"beta = {f.beta:.3g} (< {4 - 2 * f.alpha:.3g}), gamma = {f.gamma:.3g} "
             f"(< {4 * f.alpha * f.beta / (2 - f.alpha):.3g})")
         mode = v.force_control
-        self.mode_md.content = f"## Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}"
+        head = f"Mode: {'PD (with yank)' if mode == 'PD' else 'P (no yank)'}"
+        if p.channel.architecture in core.plugin_table.controllers():  # P/PD is the paper's law's
+            head = f"Law: {p.channel.architecture} (a plugin; P/PD sets the paper's law)"
+        self.mode_md.content = f"## {head}"
         if not self.experiment_md.content:
             self._show_experiment()
         self.chart_note.content = (f"Last {4:g} s of wall time = {1e3 * self.live_window(v):.0f} ms "
@@ -562,8 +565,10 @@ class Panel:
             twin = (f"  \ntwin ({other}, magenta): x_s {1e3 * tw['x_s']:.2f} mm"
                     + (f", nail {1e3 * tw['nail_depth']:.2f} mm" if nail else f", {tw['f_env']:.1f} N"))
         s = v.state
+        arch = v.params.channel.architecture
+        law = "" if arch == "acceleration" else f", law {arch}"  # the paper's needs no name
         self.status.content = (
-            f"t = {v.t:.2f} s, {v.operator}{nail}  \n"
+            f"t = {v.t:.2f} s, {v.operator}{nail}{law}  \n"
             f"x_m {1e3 * s['x_m']:.2f} mm, x_s {1e3 * s['x_s']:.2f} mm{twin}  \n"
             f"real time x{st.rt_factor:.2f}, drift {1e3 * st.drift_s:+.1f} ms  \n"
             f"runner woke late {st.late_chunks}x, caught up{fault}")  # short lines: no wrapping

@@ -47,7 +47,8 @@ def router(runner: Runner, viser_port: int | None = None) -> APIRouter:
         """The latest sample of every channel (SI units, see core.CHANNEL_DOC) and the run status."""
         v = runner.view
         st = v.stats
-        s = dict(v.state, force_control=v.force_control, scenario=v.scenario.name, operator=v.operator,
+        s = dict(v.state, force_control=v.force_control, scenario=v.scenario.name,
+                 architecture=v.params.channel.architecture, operator=v.operator,
                  paused=v.paused, speed=v.speed, rt_factor=st.rt_factor, drift_s=st.drift_s,
                  dropped_s=st.dropped_s, late_chunks=st.late_chunks, max_gap_s=st.max_gap_s,
                  max_gap_60s_s=st.max_gap_60s_s, errors=runner.errors.value, faults=v.faults,

@@ -41,6 +41,8 @@ class Health(BaseModel):
 _STATUS_FIELDS = {
     "force_control": (Literal[FORCE_CONTROL_MODES], Field(description="the main run's force control mode")),
     "scenario": (str, Field(description="scenario name (see core.SCENARIOS)")),
+    "architecture": (str, Field(description="the main run's bilateral architecture: a built-in "
+                                            "(core.ARCHITECTURES) or a controller plugin's name")),
     "operator": (str, Field(description=f"who acts on the master: one of {list(OPERATOR_KINDS)}")),
     "paused": (bool, Field(description="the run is paused")),
     "speed": (float, Field(description="simulated seconds per wall second")),
