@@ -47,7 +47,7 @@ def test_params_get_and_partial_patch(server):
     ({"gamma": 0.5}, "gamma", "eq. 42"),
     ({"y1": -5}, "y1", "must be > 0"),
     ({"g_dis_radps": 1e6}, "g_dis_radps", "Nyquist"),
-    ({"bogus": 1}, "bogus", "unknown parameter"),
+    ({"bogus": 1}, "bogus", "unknown name"),
     ({"y11": 1}, "y11", "did you mean 'y1'"),
     ({"y1": "abc"}, "y1", "number"),
     ({"slave.mass_kg": 0}, "mass_kg", "must be > 0"),

@@ -117,8 +117,10 @@ def _cells(R, mode, name):
 def test_the_maps_are_the_committed_ones(full, committed):
     # a fresh run on this machine gives the maps in docs/results: two runs, the same maps
     _, R = full
-    assert R["contact"]["stiffness_Npm"] == committed["contact"]["stiffness_Npm"]
-    assert R["contact"]["filter_scale"] == committed["contact"]["filter_scale"]
+    # the grids to the last bits numpy's power rounds (a log grid moved by 1 ulp between
+    # numpy releases: 316.2277660168379 against ...796), then the same cells
+    for grid in ("stiffness_Npm", "filter_scale"):
+        assert np.allclose(R["contact"][grid], committed["contact"][grid], rtol=1e-13, atol=0), grid
     for mode in ("P", "PD"):
         assert R["contact"][mode]["stable"] == committed["contact"][mode]["stable"]
         # eigenvalues to rounding; a settling time may move by one 100 us sample if another
@@ -127,7 +129,7 @@ def test_the_maps_are_the_committed_ones(full, committed):
             a, b = _cells(R, mode, name), _cells(committed, mode, name)
             assert np.array_equal(np.isnan(a), np.isnan(b)), (mode, name)
             assert np.allclose(a, b, rtol=1e-6, atol=atol, equal_nan=True), (mode, name)
-    key = lambda r: (r["scale"], r["k_lo"], r["k_hi"], r["verdict"])  # noqa: E731
+    key = lambda r: (r["scale"], float(f"{r['k_lo']:.12g}"), float(f"{r['k_hi']:.12g}"), r["verdict"])  # noqa: E731
     assert [key(r) for r in R["contact"]["regions"]] == [key(r) for r in committed["contact"]["regions"]]
 
 

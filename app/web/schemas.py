@@ -12,12 +12,13 @@ route takes code.
 
 from __future__ import annotations
 
+import difflib
 import math
 import re
 from typing import Literal
 
 from fastapi import HTTPException
-from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model
 
 import core
 from core import plugin_table
@@ -111,22 +112,9 @@ def _param_model() -> type[BaseModel]:
         # no None in the type: an explicit null is a 422; absent stays None (not validated)
         fields[name.replace(".", "__")] = (typ, Field(default=None, alias=name, description=desc,
                                                      json_schema_extra=schema or None))
-    known = set(parameter_names())
-
-    def _known_names(cls, data):
-        # an unknown name answered as core answers it (the nearest name suggested), not
-        # as pydantic's "Extra inputs are not permitted"
-        if isinstance(data, dict):
-            for key in data:
-                if key not in known:
-                    core.params.resolve_name(str(key))  # raises the ValueError with the hint
-        return data
-
     return create_model("ParamsPatch", __config__=ConfigDict(**_STRICT, populate_by_name=False),
                         __doc__="Parameters to change, by dotted or unique short name; absent ones "
-                                "keep their value.",
-                        __validators__={"known_names": model_validator(mode="before")(_known_names)},
-                        **fields)
+                                "keep their value.", **fields)
 
 
 _BUILT: dict[tuple, type[BaseModel]] = {}
@@ -251,6 +239,10 @@ def validation_detail(errors) -> list[dict]:
     out = []
     for e in errors:
         d = {"loc": list(e.get("loc", ())), "msg": e.get("msg", ""), "type": e.get("type", "")}
+        if d["type"] == "extra_forbidden" and d["loc"]:
+            # a name this request does not take; a near parameter name is suggested
+            close = difflib.get_close_matches(str(d["loc"][-1]), parameter_names(), n=1)
+            d["msg"] = "unknown name, not accepted here" + (f" (did you mean {close[0]!r}?)" if close else "")
         if "input" in e:
             d["input"] = _json_safe(e["input"])
             if d["type"] != "missing" and len(d["loc"]) > 1:
