@@ -65,10 +65,11 @@ def server():
 PLUGIN = "tests/plugins/pd_law.py"  # the test plugin: controller pd_law, contact soft_contact
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def plugin_server():
     """A `yanksim serve --plugin tests/plugins/pd_law.py` process (the free scenario); its
-    tests put back what they change."""
+    tests put back what they change. Per module, not per session: a live server simulates
+    all the time, and a second one left running would slow every later test."""
     s = start_server("--scenario", "free", "--plugin", PLUGIN)
     yield s
     if s.proc.poll() is None:
