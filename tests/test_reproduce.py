@@ -123,12 +123,14 @@ def test_the_maps_are_the_committed_ones(full, committed):
         assert np.allclose(R["contact"][grid], committed["contact"][grid], rtol=1e-13, atol=0), grid
     for mode in ("P", "PD"):
         assert R["contact"][mode]["stable"] == committed["contact"][mode]["stable"]
-        # eigenvalues to rounding; a settling time may move by one 100 us sample if another
-        # machine's LAPACK rounds a final value differently right at a band edge
+        # eigenvalues to rounding: another numpy/LAPACK build moves PD's slow, nearly
+        # defective modes by up to 1.6e-6 relative (measured: 0.56305639 -> 0.56305728 1/s);
+        # a settling time may move by one 100 us sample if it rounds a final value
+        # differently right at a band edge
         for name, atol in (("zeta", 1e-9), ("decay_rate", 1e-9), ("settling_s", 1.5e-4)):
             a, b = _cells(R, mode, name), _cells(committed, mode, name)
             assert np.array_equal(np.isnan(a), np.isnan(b)), (mode, name)
-            assert np.allclose(a, b, rtol=1e-6, atol=atol, equal_nan=True), (mode, name)
+            assert np.allclose(a, b, rtol=1e-5, atol=atol, equal_nan=True), (mode, name)
     key = lambda r: (r["scale"], float(f"{r['k_lo']:.12g}"), float(f"{r['k_hi']:.12g}"), r["verdict"])  # noqa: E731
     assert [key(r) for r in R["contact"]["regions"]] == [key(r) for r in committed["contact"]["regions"]]
 
