@@ -15,6 +15,7 @@ import core
 from app.live.runner import Runner
 from core import plugins
 from tests.conftest import PLUGIN
+from tests.test_runner import make, run_for  # the runner on a fake clock, as its own tests drive it
 from tools.launch import ROOT, free_port
 
 
@@ -26,27 +27,6 @@ def plugin():
     yield names
     for n in names:
         plugins.unregister(n)
-
-
-class FakeClock:
-    def __init__(self):
-        self.t = 100.0
-
-    def __call__(self):
-        return self.t
-
-
-def make(**kw):
-    clock = FakeClock()
-    r = Runner(clock=clock, **kw)
-    r._pacer.rebase()
-    return r, clock
-
-
-def run_for(r, clock, seconds, dt=0.005):
-    for _ in range(int(round(seconds / dt))):
-        clock.t += dt
-        r.tick()
 
 
 def test_the_twin_runs_a_plugin_architecture_on_the_same_hand(plugin):
